@@ -16,7 +16,7 @@ import json
 import sys
 import time
 
-from simthrow.arm import Arm
+from simthrow.model.arm import Arm
 from simthrow.experiments.parallel import default_jobs
 from simthrow.experiments.rsop import rsop_table
 

@@ -19,9 +19,9 @@ import numpy as np
 from scipy.optimize import minimize
 from tqdm import tqdm
 
-from simthrow.arm import Arm
-from simthrow.optimize import optimize, problem_for
-from simthrow.solvers import initial_guess, solve_local
+from simthrow.model.arm import Arm
+from simthrow.optimize.solve import optimize, problem_for
+from simthrow.optimize.solvers import initial_guess, solve_local
 
 
 def gradient_flow(prob, X, steps=4000, rate=0.01):

@@ -1,4 +1,4 @@
-"""Rendering speed: frames per second of simthrow.render.render_throw (MuJoCo off-screen rendering
+"""Rendering speed: frames per second of simthrow.render.video.render_throw (MuJoCo off-screen rendering
 through EGL, overlay, H.264 encoding) at several frame sizes.
 
 The throw is kinematic, not simulated: the arm follows the Ruckig trajectory through its KTOP release
@@ -25,11 +25,11 @@ import numpy as np
 import simthrow  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
 import mujoco
 
-from simthrow.arm import Arm
-from simthrow.ballistics import G, flight_time, landing_point
-from simthrow.limits import Limits
-from simthrow.render import render_throw
-from simthrow.trajectory import plan_throw
+from simthrow.model.arm import Arm
+from simthrow.flight.vacuum import G, flight_time, landing_point
+from simthrow.model.limits import Limits
+from simthrow.render.video import render_throw
+from simthrow.trajectory.throw import plan_throw
 
 RELEASE_STATES = {
     # KTOP optima with qddot_max = 10 rad/s^2 on every joint (simthrow ktop --arm NAME --accel 10).

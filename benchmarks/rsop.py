@@ -17,9 +17,9 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from simthrow.arm import Arm
-from simthrow.optimize import problem_for
-from simthrow.solvers import run_procedure
+from simthrow.model.arm import Arm
+from simthrow.optimize.solve import problem_for
+from simthrow.optimize.solvers import run_procedure
 
 
 def bench(arm_name: str, trials: int, seed: int, procedure: str = "opt9") -> dict:

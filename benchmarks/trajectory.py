@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from simthrow.limits import Limits
-from simthrow.trajectory import plan_throw
+from simthrow.model.limits import Limits
+from simthrow.trajectory.throw import plan_throw
 
 
 def fastest(fn, repeats: int = 5) -> float:

@@ -1,4 +1,4 @@
-"""Speed of one validation (simthrow.validate.validate): KTOP optimisation, Ruckig trajectory and limit
+"""Speed of one validation (simthrow.pipeline.validate.validate): KTOP optimisation, Ruckig trajectory and limit
 check, MuJoCo rollout, per arm and limit set, with the landing error each run achieves.
 
 Each configuration is run ``--repeat`` times after one warm-up run (numba compilation and first
@@ -19,8 +19,8 @@ import time
 
 import mujoco
 
-from simthrow.arm import Arm
-from simthrow.validate import validate
+from simthrow.model.arm import Arm
+from simthrow.pipeline.validate import validate
 
 LIMIT_SETS = ((10.0, 100.0), (1.0, 20.0))
 """(acceleration [rad/s^2], jerk [rad/s^3]) on every joint: the CLI defaults and the slow set."""

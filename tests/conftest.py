@@ -5,7 +5,7 @@ import simthrow  # noqa: F401  (first: sets MUJOCO_GL and the BLAS thread count 
 import numpy as np
 import pytest
 
-from simthrow.arm import Arm
+from simthrow.model.arm import Arm
 
 ARMS = ("rr", "rrr", "6r")
 

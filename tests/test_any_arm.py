@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from simthrow.arm import Arm
+from simthrow.model.arm import Arm
 from simthrow.cli import main
-from simthrow.dynamics import trajectory_torques
-from simthrow.validate import validate
+from simthrow.simulate.dynamics import trajectory_torques
+from simthrow.pipeline.validate import validate
 
 # The study's RR arm written from scratch, as a user would: different body structure (a fixed frame
 # body for the post, the elbow joint's anchor given by pos on the joint instead of the body), no
@@ -157,7 +157,7 @@ def test_limits_option_replaces_the_side_file(user_rr, tmp_path, capsys):
 
 
 def test_a_model_with_its_own_ball_but_no_motors_gets_motors(tmp_path, capsys):
-    from simthrow.arm import builtin_model_path, load_spec
+    from simthrow.model.arm import builtin_model_path, load_spec
 
     spec = load_spec(builtin_model_path("rr"))
     for act in list(spec.actuators):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from simthrow import ballistics as B
+from simthrow.flight import vacuum as B
 
 G = B.G
 

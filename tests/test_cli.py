@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from simthrow.cli import main
-from simthrow import ballistics
+from simthrow.flight import vacuum as ballistics
 
 
 def run_json(capsys, argv):

@@ -6,11 +6,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from simthrow.arm import Arm
-from simthrow.dynamics import InverseDynamics, torque_limits, trajectory_torques
+from simthrow.model.arm import Arm
+from simthrow.simulate.dynamics import InverseDynamics, torque_limits, trajectory_torques
 from simthrow.errors import LimitError
-from simthrow.torque_feasible import farthest_torque_feasible, ktop_trajectory
-from simthrow.optimize import optimize
+from simthrow.pipeline.torque_feasible import farthest_torque_feasible, ktop_trajectory
+from simthrow.optimize.solve import optimize
 
 
 def potential_energy(model, qadr, q, skip_body, g=9.81):

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from simthrow.errors import ModelError
-from simthrow.kinematics import SerialChain
-from simthrow.problems import ThrowProblem
+from simthrow.model.kinematics import SerialChain
+from simthrow.optimize.problems import ThrowProblem
 
 from conftest import ARMS
 

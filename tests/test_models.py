@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from simthrow.arm import Arm, builtin_model_path
+from simthrow.model.arm import Arm, builtin_model_path
 
 from conftest import ARMS
 

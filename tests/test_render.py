@@ -16,14 +16,13 @@ import mujoco
 import numpy as np
 import pytest
 
-import simthrow.overlay
-import simthrow.render as render
+import simthrow.render.overlay
+import simthrow.render.video as render
 from simthrow.cli.video import add_video_options, video_kwargs, video_path
 from simthrow.errors import SimthrowError
-from simthrow.camera import CameraView, fit_camera
-from simthrow.overlay import summary_lines
-from simthrow.render import (RenderError, RenderInfo, check_video_options, check_video_path, frame_count, frame_times,
-                             render_throw, sample_qpos)
+from simthrow.render.camera import CameraView, fit_camera
+from simthrow.render.overlay import summary_lines
+from simthrow.render.video import RenderError, RenderInfo, check_video_options, check_video_path, frame_count, frame_times, render_throw, sample_qpos
 
 G = 9.81
 SMALL = dict(width=160, height=120)
@@ -248,7 +247,7 @@ def test_a_failed_render_leaves_an_existing_video_untouched_and_no_temporary_fil
     def broken(self, frame, clock):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(simthrow.overlay.Overlay, "draw", broken)
+    monkeypatch.setattr(simthrow.render.overlay.Overlay, "draw", broken)
     times, qpos, _ = parabola_rollout(rr)
     with pytest.raises(RenderError, match="disk full"):
         render_throw(rr, times[:50], qpos[:50], path, fps=10, **SMALL)
@@ -473,13 +472,13 @@ def test_validate_renders_the_simulated_throw(tmp_path, capsys):
 
 def test_validate_rejects_a_bad_video_path_before_simulating(tmp_path, capsys, monkeypatch):
     from simthrow.cli import main
-    import simthrow.validate
+    import simthrow.pipeline.validate
 
     def no_simulation(*args, **kwargs):
         raise AssertionError("simulated before checking the video path")
 
-    monkeypatch.setattr(simthrow.validate, "simulate", no_simulation)
-    monkeypatch.setattr(simthrow.validate, "optimize", no_simulation)
+    monkeypatch.setattr(simthrow.pipeline.validate, "simulate", no_simulation)
+    monkeypatch.setattr(simthrow.pipeline.validate, "optimize", no_simulation)
     assert main(["validate", "--arm", "rr", "--video", str(tmp_path / "missing" / "x.mp4")]) == 2
     assert main(["validate", "--arm", "rr", "--video", str(tmp_path / "x.avi")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -5,10 +5,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from simthrow.arm import Arm, builtin_model_path, load_spec
+from simthrow.model.arm import Arm, builtin_model_path, load_spec
 from simthrow.errors import ModelError
-from simthrow.kinematics import SerialChain
-from simthrow.scene import BALL_BODY, BALL_JOINT, GRIP, GRIP_SOLIMP, add_ball, find_ball, grip_solref
+from simthrow.model.kinematics import SerialChain
+from simthrow.model.scene import BALL_BODY, BALL_JOINT, GRIP, GRIP_SOLIMP, add_ball, find_ball, grip_solref
 
 SITE = "ball_site"
 

@@ -7,13 +7,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from simthrow import ballistics
-from simthrow.arm import Arm, builtin_model_path, load_spec
+from simthrow.flight import vacuum as ballistics
+from simthrow.model.arm import Arm, builtin_model_path, load_spec
 from simthrow.errors import ModelError, SimthrowError, SimulationError
-from simthrow.limits import Limits, max_speed_for_displacement
-from simthrow.optimize import optimize
-from simthrow.simulate import Gains, simulate
-from simthrow.trajectory import plan_throw
+from simthrow.model.limits import Limits, max_speed_for_displacement
+from simthrow.optimize.solve import optimize
+from simthrow.simulate.rollout import Gains, simulate
+from simthrow.trajectory.throw import plan_throw
 
 ACCEL, JERK = 10.0, 100.0
 

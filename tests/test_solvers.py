@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.optimize import differential_evolution
 
-from simthrow.optimize import optimize, problem_for
-from simthrow.solvers import PROCEDURES, check_procedure, run_procedure, solve
+from simthrow.optimize.solve import optimize, problem_for
+from simthrow.optimize.solvers import PROCEDURES, check_procedure, run_procedure, solve
 
 from conftest import ARMS
 
@@ -125,7 +125,7 @@ def test_every_procedure_ends_at_a_first_order_optimum(arms, procedure):
     stay there with a zero gradient, which also satisfies the conditions."""
     arm = arms["rrr"]
     prob = problem_for(arm, "rsop")
-    from simthrow.solvers import procedure_problem
+    from simthrow.optimize.solvers import procedure_problem
 
     posed = procedure_problem(prob, procedure)
     for seed in range(3):
@@ -147,7 +147,7 @@ def test_eq13_procedures_end_on_valid_throws(arms):
 
 
 def test_opt5_and_opt6_start_at_full_speed(arms):
-    from simthrow.solvers import initial_guess
+    from simthrow.optimize.solvers import initial_guess
 
     prob = problem_for(arms["rrr"], "rsop")
     g5 = initial_guess(prob, "opt5", np.random.default_rng(0))

@@ -10,8 +10,8 @@ from __future__ import annotations
 import importlib
 import sys
 
-from ..errors import SimthrowError
-from .common import ArgumentParser, CliError
+from simthrow.errors import SimthrowError
+from simthrow.cli.common import ArgumentParser, CliError
 
 SUBCOMMANDS = ("rsop", "ktop", "validate", "experiment", "design")
 """Modules of simthrow.cli that define a subcommand, in help order."""

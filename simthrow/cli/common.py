@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from ..arm import BUILTIN_ARMS, Arm, mjcf_dir
+from simthrow.model.arm import BUILTIN_ARMS, Arm, mjcf_dir
 
 
 class CliError(Exception):

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from .common import ArgumentParser, CliError
-from .common import positive_int, positive_number
-from .experiment import _emit, add_run_options, run_settings
+from simthrow.cli.common import ArgumentParser, CliError
+from simthrow.cli.common import positive_int, positive_number
+from simthrow.cli.experiment import _emit, add_run_options, run_settings
 
 
 def weight_list(text: str) -> list:
@@ -62,14 +62,14 @@ def add_common(parser) -> None:
 
 
 def _limits(args) -> dict:
-    from ..experiments.design import DESIGN_VELOCITY
+    from simthrow.experiments.design import DESIGN_VELOCITY
 
     return dict(accel=args.accel, velocity=args.velocity or DESIGN_VELOCITY, seed=args.seed)
 
 
 def run_rr(args) -> int:
-    from ..experiments import report
-    from ..experiments.design import rr_design
+    from simthrow.experiments import report
+    from simthrow.experiments.design import rr_design
 
     if args.points < 3:
         raise CliError(f"--points must be >= 3, got {args.points}")
@@ -80,8 +80,8 @@ def run_rr(args) -> int:
 
 
 def run_6r(args) -> int:
-    from ..experiments import report
-    from ..experiments.design import sixr_design
+    from simthrow.experiments import report
+    from simthrow.experiments.design import sixr_design
 
     if args.step > 0.2:
         raise CliError(f"--step must be at most 0.2 m (the feasible L34, L56 range is [0.1, 0.5]), got {args.step}")

@@ -7,12 +7,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..optimize import problem_for
-from ..results import to_json
-from ..solvers import PROCEDURES, check_procedure
-from .common import (ArgumentParser, CliError, add_arm_options, arm_from_args, non_negative_int, positive_int,
-                     positive_limits, positive_number)
-from .rsop import procedure_name
+from simthrow.optimize.solve import problem_for
+from simthrow.io import to_json
+from simthrow.optimize.solvers import PROCEDURES, check_procedure
+from simthrow.cli.common import ArgumentParser, CliError, add_arm_options, arm_from_args, non_negative_int, positive_int, positive_limits, positive_number
+from simthrow.cli.rsop import procedure_name
 
 
 def procedure_list(text: str) -> list:
@@ -34,7 +33,7 @@ def positive_list(text: str) -> list:
 
 def add_run_options(parser: argparse.ArgumentParser, *, seed: bool = False, json: bool = False) -> None:
     """--jobs, --backend, --scheduler, --out, --progress/--no-progress (and --seed, --json if asked)."""
-    from ..experiments.parallel import BACKENDS, default_jobs
+    from simthrow.experiments.parallel import BACKENDS, default_jobs
 
     group = parser.add_argument_group("running")
     group.add_argument("--jobs", type=positive_int, default=None, metavar="K",
@@ -60,7 +59,7 @@ def run_settings(args) -> dict:
     if args.backend == "dask" and not args.scheduler:
         raise CliError("--backend dask needs --scheduler ADDRESS (the Dask scheduler, e.g. tcp://HOST:8786)")
     if args.out is not None:
-        from ..experiments.report import prepare_out_dir
+        from simthrow.experiments.report import prepare_out_dir
 
         prepare_out_dir(args.out)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
@@ -152,8 +151,8 @@ def _emit(args, record, table_markdown: str, written) -> int:
 
 
 def run_rsop(args) -> int:
-    from ..experiments import report
-    from ..experiments.rsop import rsop_table
+    from simthrow.experiments import report
+    from simthrow.experiments.rsop import rsop_table
 
     kw = run_settings(args)
     arm, prob = _arm_problem(args)
@@ -163,8 +162,8 @@ def run_rsop(args) -> int:
 
 
 def run_ktop(args) -> int:
-    from ..experiments import report
-    from ..experiments.ktop import STUDY_ACCELS, ktop_sweep
+    from simthrow.experiments import report
+    from simthrow.experiments.ktop import STUDY_ACCELS, ktop_sweep
 
     kw = run_settings(args)
     arm = arm_from_args(args)
@@ -175,8 +174,8 @@ def run_ktop(args) -> int:
 
 
 def run_compare(args) -> int:
-    from ..experiments import report
-    from ..experiments.global_compare import compare_global
+    from simthrow.experiments import report
+    from simthrow.experiments.global_compare import compare_global
 
     kw = run_settings(args)
     best_of = [int(n) for n in args.best_of]
@@ -190,8 +189,8 @@ def run_compare(args) -> int:
 
 
 def run_pendulum(args) -> int:
-    from ..experiments import report
-    from ..experiments.pendulum import pendulum_curves
+    from simthrow.experiments import report
+    from simthrow.experiments.pendulum import pendulum_curves
 
     if args.out is not None:
         report.prepare_out_dir(args.out)
@@ -204,13 +203,13 @@ def run_pendulum(args) -> int:
 
 
 def run_all(args) -> int:
-    from ..experiments.suite import run_all as suite
+    from simthrow.experiments.suite import run_all as suite
 
     if args.out is None:
         raise CliError("experiment all needs --out DIR")
     kw = run_settings(args)
     if args.page is not None:
-        from ..experiments.report import prepare_out_dir
+        from simthrow.experiments.report import prepare_out_dir
 
         prepare_out_dir(args.page.parent)
     if args.rr_points < 3:

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from ..optimize import optimize
-from .common import add_arm_options, arm_from_args, positive_limits, solution_summary
-from .rsop import procedure_name
+from simthrow.optimize.solve import optimize
+from simthrow.cli.common import add_arm_options, arm_from_args, positive_limits, solution_summary
+from simthrow.cli.rsop import procedure_name
 
 
 def add_parser(sub) -> None:

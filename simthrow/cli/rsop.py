@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from ..optimize import optimize
-from .common import add_arm_options, arm_from_args, solution_summary
-from ..solvers import PROCEDURES, check_procedure
+from simthrow.optimize.solve import optimize
+from simthrow.cli.common import add_arm_options, arm_from_args, solution_summary
+from simthrow.optimize.solvers import PROCEDURES, check_procedure
 
 
 def add_parser(sub) -> None:

@@ -6,14 +6,14 @@ from __future__ import annotations
 import dataclasses
 import time
 
-from ..results import to_json
-from ..simulate import INTEGRATORS
-from ..validate import DEFAULT_ACCEL, DEFAULT_JERK, ValidationReport, trajectory_limits, validate
-from .common import add_arm_options, arm_from_args, fmt_vec, positive_limits, positive_number
-from ..overlay import summary_lines
-from ..render import render_throw
-from ..torque_feasible import farthest_torque_feasible
-from .video import add_video_options, video_kwargs, video_path
+from simthrow.io import to_json
+from simthrow.simulate.rollout import INTEGRATORS
+from simthrow.pipeline.validate import DEFAULT_ACCEL, DEFAULT_JERK, ValidationReport, trajectory_limits, validate
+from simthrow.cli.common import add_arm_options, arm_from_args, fmt_vec, positive_limits, positive_number
+from simthrow.render.overlay import summary_lines
+from simthrow.render.video import render_throw
+from simthrow.pipeline.torque_feasible import farthest_torque_feasible
+from simthrow.cli.video import add_video_options, video_kwargs, video_path
 
 
 def add_parser(sub) -> None:

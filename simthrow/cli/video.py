@@ -3,7 +3,7 @@
 
 A command adds them with :func:`add_video_options`, checks them with :func:`video_path` before it
 simulates (a bad path or size fails at once, not after the simulation), and passes
-:func:`video_kwargs` to :func:`simthrow.render.render_throw`.
+:func:`video_kwargs` to :func:`simthrow.render.video.render_throw`.
 """
 
 from __future__ import annotations
@@ -11,9 +11,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import positive_number
-from ..render import (DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH, MAX_SIZE, check_camera, check_video_options,
-                      check_video_path)
+from simthrow.cli.common import positive_number
+from simthrow.render.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH, MAX_SIZE, check_camera, check_video_options, check_video_path
 
 
 def frame_size(text: str) -> tuple[int, int]:

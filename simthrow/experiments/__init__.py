@@ -8,12 +8,12 @@
 - :func:`run_all`: everything on the results page, written by :mod:`simthrow.experiments.report`.
 """
 
-from .design import rr_arm, rr_design, sixr_arm, sixr_design
-from .global_compare import compare_global
-from .ktop import ktop_sweep
-from .pendulum import pendulum_arm, pendulum_curves
-from .rsop import rsop_table
-from .suite import run_all
+from simthrow.experiments.design import rr_arm, rr_design, sixr_arm, sixr_design
+from simthrow.experiments.global_compare import compare_global
+from simthrow.experiments.ktop import ktop_sweep
+from simthrow.experiments.pendulum import pendulum_arm, pendulum_curves
+from simthrow.experiments.rsop import rsop_table
+from simthrow.experiments.suite import run_all
 
 __all__ = ["compare_global", "ktop_sweep", "pendulum_arm", "pendulum_curves", "rr_arm", "rr_design",
            "rsop_table", "run_all", "sixr_arm", "sixr_design"]

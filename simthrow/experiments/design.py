@@ -7,7 +7,7 @@ zero-length link keeps its joint: its capsule becomes a sphere of the same radiu
 joint (MuJoCo rejects a capsule whose ``fromto`` points coincide).
 
 The distance of a design is its KTOP optimum (Eq. 16) under the given speed and acceleration
-limits, from the seeded multi-start solve (:func:`simthrow.solvers.solve`).
+limits, from the seeded multi-start solve (:func:`simthrow.optimize.solvers.solve`).
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ import mujoco
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from ..arm import BUILTIN_SITE, Arm
-from ..errors import ModelError
-from ..optimize import problem_for
-from ..results import jsonable
-from ..solvers import solve
-from .parallel import batches, default_jobs, run_tasks
+from simthrow.model.arm import BUILTIN_SITE, Arm
+from simthrow.errors import ModelError
+from simthrow.optimize.solve import problem_for
+from simthrow.io import jsonable
+from simthrow.optimize.solvers import solve
+from simthrow.experiments.parallel import batches, default_jobs, run_tasks
 
 DESIGN_VELOCITY = math.pi
 """Joint speed limit [rad/s] of both design studies."""

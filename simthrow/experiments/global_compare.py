@@ -4,7 +4,7 @@ Strategies, each repeated ``repeats`` times with independent random numbers:
 
 - ``best_of_N``: N independent trials of a study procedure (default Opt9, best of 100 random
   guesses then one SQP run), keeping the farthest; N = 1 is the procedure alone;
-- ``multistart``: simthrow's default solve (:func:`simthrow.solvers.solve`: 2000 random states,
+- ``multistart``: simthrow's default solve (:func:`simthrow.optimize.solvers.solve`: 2000 random states,
   SQP from the 12 best);
 - ``differential_evolution``: scipy's ``differential_evolution`` with its default settings
   (population 15 per variable, L-BFGS-B polish) on the Eq. 12 objective, vectorised over the
@@ -22,13 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from ..arm import Arm
-from ..optimize import problem_for
-from ..problems import ThrowProblem
-from ..results import jsonable
-from ..solvers import check_procedure, run_procedure, solve
-from .parallel import batches, default_jobs, run_tasks, trial_rng
-from .trials import FEASIBLE_TOL, SUCCESS_TOLERANCE, procedure_number, warm_up
+from simthrow.model.arm import Arm
+from simthrow.optimize.solve import problem_for
+from simthrow.optimize.problems import ThrowProblem
+from simthrow.io import jsonable
+from simthrow.optimize.solvers import check_procedure, run_procedure, solve
+from simthrow.experiments.parallel import batches, default_jobs, run_tasks, trial_rng
+from simthrow.experiments.trials import FEASIBLE_TOL, SUCCESS_TOLERANCE, procedure_number, warm_up
 
 HIT_TOLERANCE = 1e-3
 """A repetition hits the optimum when within 0.1 % of the best distance found."""

@@ -30,7 +30,7 @@ import numpy as np
 from joblib.executor import get_memmapping_executor
 from tqdm.auto import tqdm
 
-from ..errors import SimthrowError
+from simthrow.errors import SimthrowError
 
 BACKENDS = ("loky", "sequential", "dask")
 """Backends the CLI offers; the library passes any joblib backend name through."""

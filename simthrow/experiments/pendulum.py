@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .. import ballistics
-from ..arm import Arm
-from ..optimize import problem_for
+from simthrow.flight import vacuum as ballistics
+from simthrow.model.arm import Arm
+from simthrow.optimize.solve import problem_for
 
 PIVOT_HEIGHT = 0.1
 """Height [m] of the pendulum's hinge above the landing plane."""

@@ -1,5 +1,5 @@
 """Writing experiment results: JSON, CSV, a markdown table and PNG plots, each written atomically
-(:func:`simthrow.results.atomic_write`); and the results page that summarises them all.
+(:func:`simthrow.io.atomic_write`); and the results page that summarises them all.
 
 Plots are drawn with matplotlib's object API on an Agg canvas (no pyplot, no display needed).
 """
@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SimthrowError
-from ..results import atomic_write, to_json
+from simthrow.errors import SimthrowError
+from simthrow.io import atomic_write, to_json
 
 # --- output folder ---------------------------------------------------------------------------------
 

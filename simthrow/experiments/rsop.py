@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import Arm
-from ..optimize import problem_for
-from ..problems import ThrowProblem
-from ..results import jsonable
-from ..solvers import PROCEDURES, check_procedure
-from .parallel import batch_size, batches, default_jobs, run_tasks
-from .trials import BatchMeasures, measure, procedure_number, run_batch
+from simthrow.model.arm import Arm
+from simthrow.optimize.solve import problem_for
+from simthrow.optimize.problems import ThrowProblem
+from simthrow.io import jsonable
+from simthrow.optimize.solvers import PROCEDURES, check_procedure
+from simthrow.experiments.parallel import batch_size, batches, default_jobs, run_tasks
+from simthrow.experiments.trials import BatchMeasures, measure, procedure_number, run_batch
 
 STUDY_TRIALS = 1000
 """Trials per procedure in the study."""

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _kernels, ballistics
-from ..problems import ThrowProblem
-from ..solvers import PROCEDURES, check_procedure, run_procedure
-from .parallel import trial_rng
+from simthrow.optimize import _kernels
+from simthrow.flight import vacuum as ballistics
+from simthrow.optimize.problems import ThrowProblem
+from simthrow.optimize.solvers import PROCEDURES, check_procedure, run_procedure
+from simthrow.experiments.parallel import trial_rng
 
 SUCCESS_TOLERANCE = 0.05
 """A trial succeeds when its distance is within 5 % of the best of its batch (spec section 3)."""

@@ -3,7 +3,7 @@
 The KTOP optimum under the arm's acceleration and jerk limits may ask for more torque than the
 motors have. This search scales the acceleration and jerk limits of every joint by one factor
 s in (0, 1], solves the KTOP at each s and computes the joint torques of its full trajectory by
-inverse dynamics (:mod:`simthrow.dynamics`); bisection finds the largest s whose trajectory is
+inverse dynamics (:mod:`simthrow.simulate.dynamics`); bisection finds the largest s whose trajectory is
 within the torque limits. Gentler limits mean a farther-from-limits trajectory but a shorter throw,
 so the result is the farthest torque-feasible throw of that family (not a proof of the global
 torque-constrained optimum, which would need torque constraints inside the trajectory problem).
@@ -15,12 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arm import Arm
-from .dynamics import InverseDynamics, TorqueReport, torque_limits, trajectory_torques
-from .errors import InfeasibleError, LimitError
-from .optimize import optimize, problem_for
-from .results import ThrowSolution
-from .trajectory import ThrowTrajectory, plan_throw
+from simthrow.model.arm import Arm
+from simthrow.simulate.dynamics import InverseDynamics, TorqueReport, torque_limits, trajectory_torques
+from simthrow.errors import InfeasibleError, LimitError
+from simthrow.optimize.solve import optimize, problem_for
+from simthrow.optimize.solution import ThrowSolution
+from simthrow.trajectory.throw import ThrowTrajectory, plan_throw
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from .problems import ThrowProblem
+from simthrow.optimize.problems import ThrowProblem
 
 # (objective, reach constraint Eq. 13, guess strategy, population size)
 PROCEDURES = {

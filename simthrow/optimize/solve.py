@@ -6,13 +6,13 @@ import time
 
 import numpy as np
 
-from . import ballistics
-from .arm import Arm
-from .errors import InfeasibleError
-from .limits import Limits
-from .problems import ThrowProblem
-from .results import ThrowSolution
-from .solvers import LocalResult, check_procedure, run_procedure, solve
+from simthrow.flight import vacuum as ballistics
+from simthrow.model.arm import Arm
+from simthrow.errors import InfeasibleError
+from simthrow.model.limits import Limits
+from simthrow.optimize.problems import ThrowProblem
+from simthrow.optimize.solution import ThrowSolution
+from simthrow.optimize.solvers import LocalResult, check_procedure, run_procedure, solve
 
 
 def problem_for(arm: Arm, problem: str = "rsop", accel=None, jerk=None, qdot_max=None) -> ThrowProblem:

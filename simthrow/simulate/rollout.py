@@ -17,7 +17,7 @@ start and ``M_k`` the mass matrix (arm plus held ball) at the reference, so the 
 unit-inertia double integrator on every joint: natural frequency ``Gains.frequency``, damping ratio
 ``Gains.damping``.
 
-The rigid-ball inverse dynamics (:class:`simthrow.dynamics.InverseDynamics`, which also gives the
+The rigid-ball inverse dynamics (:class:`simthrow.simulate.dynamics.InverseDynamics`, which also gives the
 torque report) is ``mj_inverse`` of a copy of the model whose holder link carries the ball's mass
 and inertia lumped in, with the weld off so the ball's own free joint decouples. The weld itself is soft, so the ball really lags the site by a few micrometres; that
 difference is left to the feedback (and shows as the ball-versus-site error at release).
@@ -51,11 +51,11 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from .arm import Arm
-from .dynamics import InverseDynamics
-from .errors import ModelError, SimthrowError, SimulationError
-from .scene import BALL_BODY, GRIP, BallScene, chain_motors, find_ball
-from .trajectory import ThrowTrajectory
+from simthrow.model.arm import Arm
+from simthrow.simulate.dynamics import InverseDynamics
+from simthrow.errors import ModelError, SimthrowError, SimulationError
+from simthrow.model.scene import BALL_BODY, GRIP, BallScene, chain_motors, find_ball
+from simthrow.trajectory.throw import ThrowTrajectory
 
 _RESIDUAL_TOL = 1e-9  # [m, rad] weld residual allowed at the start (the ball is placed in the grip)
 
@@ -175,7 +175,7 @@ def _chain_motors(model: mujoco.MjModel, arm: Arm) -> _Motors:
         if len(motors) != 1:
             what = "no actuator" if not motors else f"{len(motors)} actuators"
             raise ModelError(f"chain joint {jname!r} has {what}; it needs exactly one motor "
-                             "(simthrow.scene.add_ball adds missing ones)")
+                             "(simthrow.model.scene.add_ball adds missing ones)")
         a = motors[0]
         aname = model.actuator(a).name or f"#{a}"
         if (model.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE
@@ -278,7 +278,7 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
     of the timing); the rollout ends at the first step boundary at which the ball has landed and the
     trajectory is over. ``max_flight`` [s]: how long after the release the ball may take to land.
     Raises SimulationError on any MuJoCo warning, a non-finite state, or a ball that does not land;
-    ModelError if the model is not a throwing scene (:func:`simthrow.scene.find_ball`).
+    ModelError if the model is not a throwing scene (:func:`simthrow.model.scene.find_ball`).
     """
     if trajectory.n != arm.n:
         raise SimthrowError(f"the trajectory has {trajectory.n} joints, arm {arm.name!r} has {arm.n}")

@@ -2,7 +2,7 @@
 
 A local SQP run evaluates one release state at a time, a few dozen times. In numpy, each evaluation
 is dominated by the overhead of many tiny array operations (~0.3 ms for the 6R); these numba kernels
-compute the same quantities as :mod:`simthrow.kinematics` and :mod:`simthrow.ballistics` in a few
+compute the same quantities as :mod:`simthrow.model.kinematics` and :mod:`simthrow.flight.vacuum` in a few
 microseconds. They are tested against the vectorised numpy path and MuJoCo.
 """
 

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .arm import Arm
-from .scene import BallScene, chain_motors, find_ball, with_ball
+from simthrow.model.arm import Arm
+from simthrow.model.scene import BallScene, chain_motors, find_ball, with_ball
 
 @dataclass(frozen=True)
 class TorqueReport:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .errors import LimitError
+from simthrow.errors import LimitError
 
 
 def _positive_vector(name: str, value, n: int, *, allow_none: bool = False) -> np.ndarray | None:

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .errors import ModelError
-from .kinematics import SerialChain
+from simthrow.errors import ModelError
+from simthrow.model.kinematics import SerialChain
 
 BALL_BODY = "ball"
 """Default name of the ball body."""
@@ -100,7 +100,7 @@ def find_ball(model: mujoco.MjModel, chain: SerialChain, *, body: str = BALL_BOD
               weld: str = GRIP) -> BallScene:
     """Check that ``model`` is a throwing scene for ``chain`` (see the module docstring) and locate
     the ball, its free joint and its grip. Raises ModelError saying what is missing or wrong."""
-    hint = "simthrow.scene.add_ball adds a ball and its grip to an arm's MjSpec"
+    hint = "simthrow.model.scene.add_ball adds a ball and its grip to an arm's MjSpec"
     ball = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
     if ball < 0:
         raise ModelError(f"the model has no ball body named {body!r} ({hint})")
@@ -249,7 +249,7 @@ def add_ball(spec: mujoco.MjSpec, site: str, radius: float = 0.03, mass: float =
         raise ModelError(f"ball radius must be positive, got {radius}")
     if not (np.isfinite(mass) and mass > 0):
         raise ModelError(f"ball mass must be positive, got {mass}")
-    from .arm import compile_spec  # arm imports kinematics only; avoid a cycle at import time
+    from simthrow.model.arm import compile_spec  # arm imports kinematics only; avoid a cycle at import time
 
     out = spec.copy()
     model = compile_spec(out, "the arm model")
@@ -297,7 +297,7 @@ def with_ball(arm):
     """The arm itself if its model has a ball body and a motor on every chain joint, else the same arm
     (chain, limits) in a copy of its model completed by :func:`add_ball` (ball and grip where there
     is no ball body, motors where a chain joint has none). The user's file is never touched."""
-    from .arm import Arm, compile_spec
+    from simthrow.model.arm import Arm, compile_spec
 
     has_ball = mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_BODY, BALL_BODY) >= 0
     if has_ball and all(chain_motors(arm.model, arm.chain)):

@@ -40,10 +40,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .camera import CameraView, fit_camera
-from .errors import RenderError, SimthrowError
-from .overlay import Overlay, summary_lines
-from .results import jsonable, publish, to_json
+from simthrow.render.camera import CameraView, fit_camera
+from simthrow.errors import RenderError, SimthrowError
+from simthrow.render.overlay import Overlay, summary_lines
+from simthrow.io import jsonable, publish, to_json
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 """Video file types render_throw writes: H.264 MP4, or an animated GIF."""

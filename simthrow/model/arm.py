@@ -21,9 +21,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .errors import LimitError, ModelError
-from .kinematics import SerialChain
-from .limits import Limits
+from simthrow.errors import LimitError, ModelError
+from simthrow.model.kinematics import SerialChain
+from simthrow.model.limits import Limits
 
 BUILTIN_ARMS = {"rr": "rr.xml", "rrr": "rrr.xml", "6r": "6r.xml"}
 """The study's arms (spec section 2), by CLI name."""
@@ -33,8 +33,8 @@ BUILTIN_SITE = "ball_site"
 
 def mjcf_dir() -> Path:
     """Folder of the shipped MJCF models: inside the installed package, or the repository's mjcf/."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "mjcf", here.parent / "mjcf"):
+    package = Path(__file__).resolve().parents[1]  # simthrow/
+    for candidate in (package / "mjcf", package.parent / "mjcf"):
         if candidate.is_dir():
             return candidate
     raise ModelError("the shipped MJCF models were not found (reinstall simthrow)")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .errors import ModelError
+from simthrow.errors import ModelError
 
 
 def _quat_to_mat(quat: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ Ruckig 0.19 does find the wait-then-go profiles in that case, but the position i
 the least displacement is a degenerate boundary problem: for acceleration-only limits (infinite
 jerk) it raises for about one input in a hundred, and for tiny speeds its final position is only
 accurate in absolute, not relative, terms. The velocity interface has neither problem: its
-displacement equals :func:`simthrow.limits.displacement` to about 1e-15 relative.
+displacement equals :func:`simthrow.model.limits.displacement` to about 1e-15 relative.
 
 Details
 -------
@@ -53,8 +53,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import ruckig
 
-from .errors import InfeasibleError, LimitError, SimthrowError
-from .limits import Limits, displacement, study_eq15_displacement
+from simthrow.errors import InfeasibleError, LimitError, SimthrowError
+from simthrow.model.limits import Limits, displacement, study_eq15_displacement
 
 _CLIP_TOL = 1e-9  # [rad] start/end pose excursions beyond a position bound that count as rounding
 _VMAX_SLACK = 1e-9  # relative slack on Ruckig's velocity limit (releases at exactly qdot_max)

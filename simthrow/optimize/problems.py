@@ -15,10 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _kernels, ballistics
-from .errors import LimitError
-from .kinematics import SerialChain
-from .limits import Limits, displacement, displacement_and_derivative, max_speed_for_displacement
+from simthrow.optimize import _kernels
+from simthrow.flight import vacuum as ballistics
+from simthrow.errors import LimitError
+from simthrow.model.kinematics import SerialChain
+from simthrow.model.limits import Limits, displacement, displacement_and_derivative, max_speed_for_displacement
 
 
 @dataclass(frozen=True, eq=False)

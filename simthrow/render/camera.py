@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .errors import RenderError
+from simthrow.errors import RenderError
 
 CAMERA_ELEVATION = -12.0
 """Elevation of the automatic camera [deg]; negative looks down, enough to see markers on z = 0."""

@@ -20,15 +20,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import ballistics
-from .arm import Arm
-from .dynamics import TorqueReport, rollout_torques
-from .errors import InfeasibleError, ModelError, SimulationError
-from .optimize import optimize
-from .results import ThrowSolution, jsonable
-from .scene import BALL_BODY, GRIP, find_ball, with_ball
-from .simulate import Gains, Rollout, prepare_model, simulate
-from .trajectory import LimitMargins, ThrowTrajectory, plan_throw
+from simthrow.flight import vacuum as ballistics
+from simthrow.model.arm import Arm
+from simthrow.simulate.dynamics import TorqueReport, rollout_torques
+from simthrow.errors import InfeasibleError, ModelError, SimulationError
+from simthrow.optimize.solve import optimize
+from simthrow.optimize.solution import ThrowSolution
+from simthrow.io import jsonable
+from simthrow.model.scene import BALL_BODY, GRIP, find_ball, with_ball
+from simthrow.simulate.rollout import Gains, Rollout, prepare_model, simulate
+from simthrow.trajectory.throw import LimitMargins, ThrowTrajectory, plan_throw
 
 DEFAULT_ACCEL = 10.0
 """[rad/s^2] Acceleration limit of every joint unless given (spec section 4's first sweep value)."""
@@ -127,7 +128,7 @@ class ValidationReport:
 
 def check_scene(arm: Arm, timestep: float | None = None, integrator: str | None = None) -> None:
     """Raise ModelError unless the arm's model can validate a throw: a ball and its grip
-    (:func:`simthrow.scene.find_ball`) and the ballistics' gravity."""
+    (:func:`simthrow.model.scene.find_ball`) and the ballistics' gravity."""
     model = prepare_model(arm, timestep, integrator)
     find_ball(model, arm.chain, body=BALL_BODY, weld=GRIP)
     gravity = np.asarray(model.opt.gravity, dtype=float)
@@ -174,7 +175,7 @@ def validate(arm: Arm, accel=None, jerk=None, *, seed: int = 0, qdot_max=None,
     DEFAULT_ACCEL with DEFAULT_JERK; a jerk given without accel applies on top; seed: of the multi-start KTOP solve; qdot_max: speed limit override [rad/s];
     solution: a KTOP solution to validate instead of optimising one (its own limits are used);
     timestep [s], integrator: simulate with another timestep or integrator than the model's;
-    gains, release_offset: see :func:`simthrow.simulate.simulate`.
+    gains, release_offset: see :func:`simthrow.simulate.rollout.simulate`.
 
     Raises ModelError for a model without a ball, grip or motors, InfeasibleError when no throw
     within the limits reaches the landing plane, SimulationError when the simulation goes unstable.
