@@ -6,11 +6,16 @@ class SimthrowError(Exception):
     """Base class of every error simthrow raises on bad input or an impossible request."""
 
 
+class InputError(SimthrowError, ValueError):
+    """A value given to simthrow is out of its domain (a non-positive time, an unknown name, a path
+    that cannot be written). Raised by the library itself, so that callers need not repeat its checks."""
+
+
 class ModelError(SimthrowError):
     """The MJCF model is missing, does not compile, or lacks what simthrow needs (chain, site, ball, weld)."""
 
 
-class LimitError(SimthrowError):
+class LimitError(InputError):
     """A joint limit is missing, non-finite, zero or negative, or of the wrong length."""
 
 
@@ -22,5 +27,5 @@ class SimulationError(SimthrowError):
     """A MuJoCo rollout went unstable (warnings, NaN) or the ball never landed."""
 
 
-class RenderError(SimthrowError):
+class RenderError(InputError):
     """A video cannot be written: bad path or extension, bad options, or a rendering failure."""

@@ -133,7 +133,7 @@ def ktop_distance(arm: Arm, velocity: float = DESIGN_VELOCITY, accel: float = DE
     prob = problem_for(arm, "ktop", accel=accel, qdot_max=velocity)
     with np.errstate(divide="ignore", invalid="ignore"):
         res = solve(prob, seed=seed)
-        return float(prob.variant(objective="eq11").value(res.x)[0])
+        return float(prob.distance(res.x)[0])
 
 
 def _rr_points(l1s, total, velocity, accel, seed) -> list:

@@ -45,7 +45,7 @@ def _run_strategy(problem: ThrowProblem, strategy: str, size: int, procedure: st
                   stream: int, reps) -> np.ndarray:
     """Repetitions ``reps`` of one strategy: array (len, 2) of distance [m] and time [s]."""
     warm_up(problem)
-    throw = problem.variant(objective="eq11", reach_constraint=False)
+    throw = problem.variant(reach_constraint=False)
     posed = problem.variant(objective="eq12")
     bounds = list(zip(problem.lower, problem.upper))
     out = np.empty((len(reps), 2))
@@ -55,7 +55,7 @@ def _run_strategy(problem: ThrowProblem, strategy: str, size: int, procedure: st
             if strategy == "best_of":
                 rng = trial_rng(seed, stream, rep)
                 results = [run_procedure(problem, procedure, rng).x for _ in range(size)]
-                x = results[int(np.argmax(throw.value(np.stack(results))))]
+                x = results[int(np.argmax(throw.distance(np.stack(results))))]
             elif strategy == "multistart":
                 x = solve(problem, seed=_seed_int(seed, stream, rep)).x
             elif strategy == "differential_evolution":
@@ -66,7 +66,7 @@ def _run_strategy(problem: ThrowProblem, strategy: str, size: int, procedure: st
                 raise ValueError(f"unknown strategy {strategy!r}")
             elapsed = time.perf_counter() - t0
             ok = throw.violation(x)[0] <= FEASIBLE_TOL
-            out[row] = (float(throw.value(x)[0]) if ok else 0.0, elapsed)
+            out[row] = (float(throw.distance(x)[0]) if ok else 0.0, elapsed)
     return out
 
 

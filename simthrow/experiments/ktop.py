@@ -88,7 +88,7 @@ def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, tria
     jobs = jobs or default_jobs()
     rsop = problem_for(arm, "rsop", qdot_max=velocity)
     x_rsop = solve(rsop, seed=seed).x
-    rsop_best = float(rsop.variant(objective="eq11").value(x_rsop)[0])
+    rsop_best = float(rsop.distance(x_rsop)[0])
     problems = [problem_for(arm, "ktop", accel=a, jerk=jerk, qdot_max=velocity) for a in accels]
     size = batch_size(trials * len(accels), jobs)
     k = procedure_number(procedure)
@@ -115,6 +115,5 @@ def _from_rsop_optimum(problem, x_rsop) -> tuple:
     """(distance, feasible) of one local Eq. 12 KTOP solve started from the RSOP optimum."""
     with np.errstate(divide="ignore", invalid="ignore"):
         res = solve_local(problem.variant(objective="eq12"), x_rsop)
-        throw = problem.variant(objective="eq11")
-        ok = bool(throw.violation(res.x)[0] <= FEASIBLE_TOL)
-        return (float(throw.value(res.x)[0]) if ok else 0.0), ok
+        ok = bool(problem.violation(res.x)[0] <= FEASIBLE_TOL)
+        return (float(problem.distance(res.x)[0]) if ok else 0.0), ok

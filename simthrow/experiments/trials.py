@@ -19,7 +19,7 @@ import numpy as np
 
 from simthrow.optimize import _kernels
 from simthrow.flight import vacuum as ballistics
-from simthrow.optimize.problems import ThrowProblem
+from simthrow.optimize.problems import Objective, ThrowProblem
 from simthrow.optimize.solvers import PROCEDURES, check_procedure, run_procedure
 from simthrow.experiments.parallel import trial_rng
 
@@ -42,8 +42,8 @@ def warm_up(problem: ThrowProblem) -> None:
     """Load (or compile) the numba kernels in this process, so no trial's time includes it."""
     x = 0.5 * (problem.lower + problem.upper) + 0.1 * (problem.upper - problem.lower)
     arrays = problem.chain.arrays
-    for code in _kernels.OBJECTIVE_CODES.values():
-        _kernels.objective_and_gradient(*arrays, x, code, ballistics.G)
+    for objective in Objective:
+        _kernels.objective_and_gradient(*arrays, x, objective.code, ballistics.G)
     _kernels.reach_and_gradient(*arrays, x, ballistics.G)
 
 
@@ -53,7 +53,7 @@ def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, tri
     Columns as :data:`OUTCOME_FIELDS`. Runs in a joblib worker; the numba kernels are warmed first.
     """
     warm_up(problem)
-    throw = problem.variant(objective="eq11", reach_constraint=False)
+    throw = problem.variant(reach_constraint=False)
     out = np.empty((len(trials), len(OUTCOME_FIELDS)))
     with np.errstate(divide="ignore", invalid="ignore"):
         for row, trial in enumerate(trials):
@@ -61,7 +61,7 @@ def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, tri
             t0 = time.perf_counter()
             res = run_procedure(problem, procedure, rng)
             elapsed = time.perf_counter() - t0
-            dist, guess = throw.value(np.stack([res.x, res.x_guess]))
+            dist, guess = throw.distance(np.stack([res.x, res.x_guess]))
             feasible = throw.violation(res.x)[0] <= FEASIBLE_TOL
             out[row] = (dist, guess, elapsed, res.iterations, res.converged, feasible)
     return out

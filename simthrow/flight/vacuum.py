@@ -107,3 +107,60 @@ def reach_constraint(p, v, g: float = G):
     dc_dp = np.stack([zeros, zeros, np.full(c.shape, 2.0 * g)], axis=-1)
     dc_dv = np.stack([zeros, zeros, 2.0 * v[..., 2]], axis=-1)
     return c, dc_dp, dc_dv
+
+
+class VacuumFlight:
+    """The point mass in vacuum of spec section 1 as a :class:`simthrow.flight.base.FlightModel`:
+    closed-form landing (Eq. 6, 7), exact gradients, spin ignored."""
+
+    name = "vacuum"
+
+    def __init__(self, g: float = G):
+        self._g = float(g)
+
+    @property
+    def gravity(self) -> float:
+        return self._g
+
+    def landing(self, p, v, w=None):
+        from simthrow.flight.base import Landing
+
+        p = np.asarray(p, dtype=float)
+        v = np.asarray(v, dtype=float)
+        tau = flight_time(p, v, self._g)
+        valid = np.isfinite(tau) & (tau >= 0)
+        tau = np.where(valid, tau, np.nan)
+        return Landing(point=p[..., :2] + v[..., :2] * tau[..., None], time=tau, valid=valid)
+
+    def landing_gradient(self, p, v, w=None):
+        from simthrow.flight.base import LandingGradient
+
+        p = np.asarray(p, dtype=float).reshape(3)
+        v = np.asarray(v, dtype=float).reshape(3)
+        disc = float(reach_discriminant(p, v, self._g))
+        if disc < 0:
+            nan = np.full((2, 3), np.nan)
+            return LandingGradient(np.full(2, np.nan), float("nan"), nan, nan.copy(), np.zeros((2, 3)))
+        root = np.sqrt(disc)
+        tau = (v[2] + root) / self._g
+        dtau_dz0 = 1.0 / root if root > 0 else np.inf
+        dtau_dvz = (1.0 + v[2] / root) / self._g if root > 0 else np.inf
+        d_dp = np.zeros((2, 3))
+        d_dv = np.zeros((2, 3))
+        d_dp[0, 0] = d_dp[1, 1] = 1.0
+        d_dp[:, 2] = v[:2] * dtau_dz0
+        d_dv[0, 0] = d_dv[1, 1] = tau
+        d_dv[:, 2] = v[:2] * dtau_dvz
+        return LandingGradient(p[:2] + v[:2] * tau, float(tau), d_dp, d_dv, np.zeros((2, 3)))
+
+    def path(self, p, v, w, times) -> np.ndarray:
+        t = np.asarray(times, dtype=float)[:, None]
+        gvec = np.array([0.0, 0.0, -self._g])
+        return np.asarray(p, dtype=float) + np.asarray(v, dtype=float) * t + 0.5 * gvec * t * t
+
+    def to_dict(self) -> dict:
+        return {"model": self.name, "gravity": self._g}
+
+
+VACUUM = VacuumFlight()
+"""The study's flight model: a point mass in vacuum under g = 9.81 m/s^2 (the default everywhere)."""

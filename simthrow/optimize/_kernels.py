@@ -13,9 +13,6 @@ import math
 import numpy as np
 from numba import njit
 
-OBJECTIVE_CODES = {"eq11": 11, "eq12": 12}
-
-
 @njit(cache=True, fastmath=False)
 def _release_state(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot):
     """p (3,), v (3,), J (3, n), dv/dq (3, n) of one state, as SerialChain.state computes them."""

@@ -12,14 +12,42 @@ the reach constraint Eq. 13 optionally added.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
 from simthrow.optimize import _kernels
 from simthrow.flight import vacuum as ballistics
-from simthrow.errors import LimitError
+from simthrow.errors import InputError, LimitError
 from simthrow.model.kinematics import SerialChain
 from simthrow.model.limits import Limits, displacement, displacement_and_derivative, max_speed_for_displacement
+
+
+class ProblemKind(StrEnum):
+    """Which problem over release states: the RSOP (Eq. 8) or the recast KTOP (Eq. 16)."""
+
+    RSOP = "rsop"
+    KTOP = "ktop"
+
+
+class Objective(StrEnum):
+    """The objective a local solve maximises (spec section 1): Eq. 11 (distance, 0 where the ball never
+    lands) or Eq. 12 (distance, the negative apex height where it never lands)."""
+
+    EQ11 = "eq11"
+    EQ12 = "eq12"
+
+    @property
+    def code(self) -> int:
+        """The compiled kernels' code of this objective (11 or 12)."""
+        return 11 if self is Objective.EQ11 else 12
+
+
+def _member(enum_type, value, what: str):
+    try:
+        return enum_type(value)
+    except ValueError:
+        raise InputError(f"unknown {what} {value!r}; choose one of {', '.join(m.value for m in enum_type)}") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,18 +60,16 @@ class ThrowProblem:
 
     chain: SerialChain
     limits: Limits
-    kind: str = "rsop"
-    objective: str = "eq12"
+    kind: ProblemKind = ProblemKind.RSOP
+    objective: Objective = Objective.EQ12
     reach_constraint: bool = False
 
     def __post_init__(self):
-        if self.kind not in ("rsop", "ktop"):
-            raise ValueError(f"unknown problem {self.kind!r}")
-        if self.objective not in ("eq11", "eq12"):
-            raise ValueError(f"unknown objective {self.objective!r}")
+        object.__setattr__(self, "kind", _member(ProblemKind, self.kind, "problem"))
+        object.__setattr__(self, "objective", _member(Objective, self.objective, "objective"))
         if self.limits.n != self.chain.n:
             raise LimitError(f"limits are for {self.limits.n} joints, the chain has {self.chain.n}")
-        if self.kind == "ktop" and self.limits.accel is None:
+        if self.kind is ProblemKind.KTOP and self.limits.accel is None:
             raise LimitError("the KTOP needs an acceleration limit (--accel A, or acceleration in the limit file)")
 
     @property
@@ -93,19 +119,26 @@ class ThrowProblem:
     def value_and_gradient_one(self, x):
         """(f, df/dx (2n,)) of one state x (2n,): the compiled hot path of the local solver."""
         return _kernels.objective_and_gradient(*self.chain.arrays, np.asarray(x, dtype=float),
-                                               _kernels.OBJECTIVE_CODES[self.objective], ballistics.G)
+                                               self.objective.code, ballistics.G)
+
+    def distance(self, x) -> np.ndarray:
+        """The distance measure of the experiments (N,) [m]: how far from the base the ball of each
+        release state x (N, 2n) lands, 0 where it never reaches the landing plane."""
+        q, qdot = self.split(np.atleast_2d(x))
+        p, v = self.chain.release(q, qdot)
+        return ballistics.objective(p, v, Objective.EQ11)[0]
 
     # --- constraints (c >= 0) --------------------------------------------------------------------
     @property
     def has_constraints(self) -> bool:
-        return self.kind == "ktop" or self.reach_constraint
+        return self.kind is ProblemKind.KTOP or self.reach_constraint
 
     def constraints(self, x):
         """Inequality constraints c(x) >= 0 of one state x (2n,): (c (m,), dc/dx (m, 2n))."""
         x = np.asarray(x, dtype=float)
         n = self.n
         cs, js = [], []
-        if self.kind == "ktop":
+        if self.kind is ProblemKind.KTOP:
             q, qdot = x[:n], x[n:]
             dq, ddq = displacement_and_derivative(qdot, self.limits.accel, self.limits.jerk)
             eye = np.eye(n)
@@ -124,7 +157,7 @@ class ThrowProblem:
         x = np.atleast_2d(np.asarray(x, dtype=float))
         viol = np.maximum(np.max(self.lower - x, axis=1), np.max(x - self.upper, axis=1))
         q, qdot = self.split(x)
-        if self.kind == "ktop":
+        if self.kind is ProblemKind.KTOP:
             dq = self.displacement(qdot)
             viol = np.maximum(viol, np.max(self.limits.q_min - (q - dq), axis=1))
             viol = np.maximum(viol, np.max((q + dq) - self.limits.q_max, axis=1))
@@ -144,7 +177,7 @@ class ThrowProblem:
         lim = self.limits
         q = rng.uniform(lim.q_min, lim.q_max, size=(count, self.n))
         u = rng.uniform(-1.0, 1.0, size=(count, self.n))
-        if self.kind == "ktop":
+        if self.kind is ProblemKind.KTOP:
             room = np.minimum(q - lim.q_min, lim.q_max - q)
             top = np.minimum(lim.qdot_max, max_speed_for_displacement(room, lim.accel, lim.jerk))
         else:
