@@ -120,3 +120,121 @@ def reach_and_gradient(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, g):
         grad[k] = 2.0 * g * J[2, k] + 2.0 * v[2] * dv[2, k]
         grad[n + k] = 2.0 * v[2] * J[2, k]
     return c, grad
+
+
+# --- loop twins for the compiled local solver --------------------------------------------------------
+# The same quantities as _release_state / objective_and_gradient / reach_and_gradient, written with
+# explicit loops over 3-vectors and 3x3 matrices: no BLAS calls (whose per-call overhead dominates at
+# these sizes, and whose pointers would keep a caller from numba's cache) and few allocations. About
+# 5x faster inside compiled code; tests check them against the functions above to rounding.
+@njit(cache=True, fastmath=False)
+def _mm3(A, B, out):
+    for i in range(3):
+        for k in range(3):
+            out[i, k] = A[i, 0] * B[0, k] + A[i, 1] * B[1, k] + A[i, 2] * B[2, k]
+
+
+@njit(cache=True, fastmath=False)
+def release_state_loops(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x):
+    """p (3,), v (3,), J (3, n), dv/dq (3, n) of one state x = (q, qdot), as :func:`_release_state`."""
+    n = x.shape[0] // 2
+    pos = np.zeros(3)
+    rot = np.eye(3)
+    buf = np.empty((3, 3))
+    tmp = np.empty((3, 3))
+    anchors = np.empty((n, 3))
+    axes = np.empty((n, 3))
+    for k in range(n):
+        for i in range(3):
+            pos[i] += rot[i, 0] * pre_pos[k, 0] + rot[i, 1] * pre_pos[k, 1] + rot[i, 2] * pre_pos[k, 2]
+        _mm3(rot, pre_rot[k], buf)
+        rot[:, :] = buf
+        for i in range(3):
+            anchors[k, i] = pos[i] + rot[i, 0] * jpos[k, 0] + rot[i, 1] * jpos[k, 1] + rot[i, 2] * jpos[k, 2]
+            axes[k, i] = rot[i, 0] * jaxis[k, 0] + rot[i, 1] * jaxis[k, 1] + rot[i, 2] * jaxis[k, 2]
+        ax, ay, az = jaxis[k, 0], jaxis[k, 1], jaxis[k, 2]
+        ang = x[k] - qpos0[k]
+        c, s = math.cos(ang), math.sin(ang)
+        C = 1.0 - c
+        tmp[0, 0] = c + ax * ax * C
+        tmp[0, 1] = ax * ay * C - az * s
+        tmp[0, 2] = ax * az * C + ay * s
+        tmp[1, 0] = ay * ax * C + az * s
+        tmp[1, 1] = c + ay * ay * C
+        tmp[1, 2] = ay * az * C - ax * s
+        tmp[2, 0] = az * ax * C - ay * s
+        tmp[2, 1] = az * ay * C + ax * s
+        tmp[2, 2] = c + az * az * C
+        _mm3(rot, tmp, buf)
+        rot[:, :] = buf
+        for i in range(3):
+            pos[i] = anchors[k, i] - (rot[i, 0] * jpos[k, 0] + rot[i, 1] * jpos[k, 1] + rot[i, 2] * jpos[k, 2])
+    p = np.empty(3)
+    for i in range(3):
+        p[i] = pos[i] + rot[i, 0] * post_pos[0] + rot[i, 1] * post_pos[1] + rot[i, 2] * post_pos[2]
+    J = np.empty((3, n))
+    v = np.zeros(3)
+    for k in range(n):
+        r0, r1, r2 = p[0] - anchors[k, 0], p[1] - anchors[k, 1], p[2] - anchors[k, 2]
+        a0, a1, a2 = axes[k, 0], axes[k, 1], axes[k, 2]
+        J[0, k] = a1 * r2 - a2 * r1
+        J[1, k] = a2 * r0 - a0 * r2
+        J[2, k] = a0 * r1 - a1 * r0
+        qd = x[n + k]
+        v[0] += qd * J[0, k]
+        v[1] += qd * J[1, k]
+        v[2] += qd * J[2, k]
+    dv = np.empty((3, n))
+    w0 = w1 = w2 = 0.0
+    b0 = b1 = b2 = 0.0
+    for k in range(n):
+        a0, a1, a2 = axes[k, 0], axes[k, 1], axes[k, 2]
+        qd = x[n + k]
+        w0 += qd * a0
+        w1 += qd * a1
+        w2 += qd * a2
+        b0 += qd * J[0, k]
+        b1 += qd * J[1, k]
+        b2 += qd * J[2, k]
+        u0, u1, u2 = v[0] - b0, v[1] - b1, v[2] - b2
+        j0, j1, j2 = J[0, k], J[1, k], J[2, k]
+        dv[0, k] = a1 * u2 - a2 * u1 + w1 * j2 - w2 * j1
+        dv[1, k] = a2 * u0 - a0 * u2 + w2 * j0 - w0 * j2
+        dv[2, k] = a0 * u1 - a1 * u0 + w0 * j1 - w1 * j0
+    return p, v, J, dv
+
+
+@njit(cache=True, fastmath=False)
+def vacuum_objective_of_state(p, v, J, dv, code, g):
+    """Objective (Eq. 11 if code == 11, else Eq. 12) and its gradient (2n,) from a release state's
+    p, v, J, dv/dq, as :func:`objective_and_gradient` computes them."""
+    n = J.shape[1]
+    disc = v[2] * v[2] + 2.0 * g * p[2]
+    dp0 = dp1 = dp2 = 0.0
+    dv0 = dv1 = dv2 = 0.0
+    if disc >= 0.0:
+        root = math.sqrt(disc)
+        tau = (v[2] + root) / g
+        dx = p[0] + v[0] * tau
+        dy = p[1] + v[1] * tau
+        f = math.hypot(dx, dy)
+        if f > 0.0 and root > 0.0:
+            ux, uy = dx / f, dy / f
+            s = ux * v[0] + uy * v[1]
+            dp0, dp1, dp2 = ux, uy, s / root
+            dv0, dv1, dv2 = ux * tau, uy * tau, s * (1.0 + v[2] / root) / g
+        elif f > 0.0:
+            ux, uy = dx / f, dy / f
+            dp0, dp1 = ux, uy
+            dv0, dv1 = ux * tau, uy * tau
+    elif code == 11:
+        f = 0.0
+    else:
+        f = p[2] + v[2] * v[2] / (2.0 * g)
+        dp2 = 1.0
+        dv2 = v[2] / g
+    grad = np.empty(2 * n)
+    for k in range(n):
+        grad[k] = dp0 * J[0, k] + dv0 * dv[0, k] + dp1 * J[1, k] + dv1 * dv[1, k] + dp2 * J[2, k] + dv2 * dv[2, k]
+        grad[n + k] = dv0 * J[0, k] + dv1 * J[1, k] + dv2 * J[2, k]
+    return f, grad

@@ -128,6 +128,26 @@ class ThrowProblem:
         p, v = self.chain.release(q, qdot)
         return ballistics.objective(p, v, Objective.EQ11)[0]
 
+    def compiled_terms(self):
+        """Parameters of the compiled local solver's kernel (:func:`simthrow.optimize._sqp.evaluate_vacuum`)
+        for this problem, or None where no compiled kernel covers it (the local solve then uses SLSQP).
+
+        A tuple (chain arrays..., q_min, q_max, accel, jerk, flags, g): flags = (objective code,
+        KTOP, jerk limit given, Eq. 13 added) as int64; accel/jerk are ones where not given.
+        """
+        flight = getattr(self, "flight", None)
+        if flight is not None and not isinstance(flight, ballistics.VacuumFlight):
+            return None  # the kernel computes vacuum ballistics only
+        lim = self.limits
+        ktop = self.kind is ProblemKind.KTOP
+        ones = np.ones(self.n)
+        accel = lim.accel if ktop else ones
+        jerk = lim.jerk if (ktop and lim.jerk is not None) else ones
+        flags = np.array([self.objective.code, int(ktop), int(ktop and lim.jerk is not None),
+                          int(self.reach_constraint)], dtype=np.int64)
+        return (*self.chain.arrays, np.asarray(lim.q_min, dtype=float), np.asarray(lim.q_max, dtype=float),
+                np.asarray(accel, dtype=float), np.asarray(jerk, dtype=float), flags, float(ballistics.G))
+
     # --- constraints (c >= 0) --------------------------------------------------------------------
     @property
     def has_constraints(self) -> bool:

@@ -1,0 +1,468 @@
+"""A compiled SQP for small bound- and inequality-constrained problems (the local solve).
+
+Problem (maximise f; internally F = -f is minimised):
+
+    min F(x)   subject to   lower <= x <= upper,   c(x) >= 0   (m constraints),   x in R^nx
+
+with nx = 2n <= 14 here (release states of an n-joint arm). Each iteration
+
+1. solves the quadratic programme (QP) of the step d
+
+       min  g.d + 1/2 d.B.d   s.t.   lower - x <= d <= upper - x,   c + J d >= 0
+
+   with the dense dual active-set method of Goldfarb and Idnani (Math. Programming 27, 1983).
+   It starts from the unconstrained minimiser -B^-1 g and adds the most violated constraint at a
+   time, dropping constraints whose multiplier would turn negative, so it needs no feasible start
+   point and ends with the multipliers. For problems this small the projected quantities
+   z = H n+ and r = N* n+ are recomputed from B^-1 and the active rows N every step (a q x q
+   Cholesky factorisation, q <= nx): a few thousand flops, simpler than updating factors.
+   Where a constraint is violated at x (an Eq. 13 start below the landing plane, say) and its
+   linearisation may be inconsistent, the QP gets one more variable delta in [0, 1] as in Kraft's
+   SLSQP: violated rows become c (1 - delta) + J d >= 0 and rho delta^2 / 2 is added, so d = 0,
+   delta = 1 is always feasible and delta -> 0 when the linearisation can be met.
+2. steps along d with a backtracking line search on the L1 merit F + sum mu_j max(0, -c_j),
+   the weights mu_j updated as Powell's max(|lambda_j|, (mu_j + |lambda_j|) / 2); iterates are
+   clipped into the bounds (the step already respects them, the clip only removes rounding).
+3. updates B by Powell's damped BFGS formula with the gradient of the Lagrangian
+   F - lambda.c, which keeps B positive definite (the QP needs it) even where the curvature
+   along the step is negative; B starts as the identity, as in SLSQP.
+
+It stops when the QP step is negligible (|d| <= xtol, the predicted change |g.d| <= ftol) or a full
+step changes F by less than ftol, in both cases with every constraint met within ctol.
+
+The problem enters through an evaluation kernel ``evaluate(x, params) -> (f, g, c, J)`` (objective
+to maximise, its gradient (nx,), constraints (m,), their Jacobian (m, nx)), passed to the generic
+loop :func:`sqp_core`; :func:`solve_vacuum` is the cached specialisation for the vacuum throw
+problems (Eq. 11/12 objective; the KTOP constraints q -+ dq(qdot) within the bounds of spec
+section 4; the Eq. 13 reach constraint). Another objective (a flight model with drag) plugs in as
+another kernel and another one-line specialisation. Status codes: 0 converged, 1 iteration limit,
+2 line search failed, 3 QP infeasible or singular.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from simthrow.optimize._kernels import release_state_loops, vacuum_objective_of_state
+
+CONVERGED, MAXITER, LINESEARCH, QP_FAILED = 0, 1, 2, 3
+MAX_RESETS = 10
+"""Restarts of the quasi-Newton matrix from the identity after a failed QP or an ascent direction."""
+STATUS_TEXT = {CONVERGED: "converged", MAXITER: "iteration limit", LINESEARCH: "line search failed",
+               QP_FAILED: "QP infeasible"}
+
+
+# --- the KTOP displacement (a numba twin of simthrow.model.limits.displacement_and_derivative) ---------
+@njit(cache=True)
+def displacement_one(qdot, a, j, has_jerk):
+    """(dq, d dq / d qdot) [rad, s] of one joint: qdot^2/(2a) (Eq. 14), or with a jerk limit the
+    time-optimal jerk-limited profile from rest (spec section 4)."""
+    if not has_jerk:
+        return qdot * qdot / (2.0 * a), qdot / a
+    s = abs(qdot)
+    sign = 1.0 if qdot > 0 else (-1.0 if qdot < 0 else 0.0)
+    if s >= a * a / j:
+        return s * s / (2.0 * a) + s * a / (2.0 * j), sign * (s / a + a / (2.0 * j))
+    root = math.sqrt(s / j)
+    return s * root, sign * 1.5 * root
+
+
+@njit(cache=True)
+def evaluate_vacuum(x, params):
+    """Objective, gradient, constraints and Jacobian of one vacuum throw problem at x (2n,).
+
+    params = (pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q_min, q_max, accel, jerk,
+    flags (objective code, ktop, has_jerk, reach) as int64 (4,), g [m/s^2]).
+    Constraints: KTOP: q - dq - q_min (n), q_max - q - dq (n); then Eq. 13 when asked.
+    """
+    pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q_min, q_max, accel, jerk, flags, g = params
+    code, ktop, has_jerk, reach = flags[0], flags[1], flags[2], flags[3]
+    nx = x.shape[0]
+    n = nx // 2
+    p, v, Jx, dv = release_state_loops(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x)
+    f, grad = vacuum_objective_of_state(p, v, Jx, dv, code, g)
+    m = (2 * n if ktop else 0) + (1 if reach else 0)
+    c = np.zeros(m)
+    J = np.zeros((m, nx))
+    if ktop:
+        for k in range(n):
+            dq, ddq = displacement_one(x[n + k], accel[k], jerk[k], has_jerk != 0)
+            c[k] = x[k] - dq - q_min[k]
+            J[k, k] = 1.0
+            J[k, n + k] = -ddq
+            c[n + k] = q_max[k] - x[k] - dq
+            J[n + k, k] = -1.0
+            J[n + k, n + k] = -ddq
+    if reach:  # Eq. 13: vz^2 + 2 g z0 >= 0, as _kernels.reach_and_gradient
+        c[m - 1] = v[2] * v[2] + 2.0 * g * p[2]
+        for k in range(n):
+            J[m - 1, k] = 2.0 * g * Jx[2, k] + 2.0 * v[2] * dv[2, k]
+            J[m - 1, n + k] = 2.0 * v[2] * Jx[2, k]
+    return f, grad, c, J
+
+
+# --- the QP ---------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _cholesky(A, q):
+    """Lower Cholesky factor of the leading q x q block of A; ok False if not positive definite."""
+    L = np.zeros((q, q))
+    for i in range(q):
+        for k in range(i + 1):
+            s = A[i, k]
+            for p in range(k):
+                s -= L[i, p] * L[k, p]
+            if i == k:
+                if s <= 0.0:
+                    return L, False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, k] = s / L[k, k]
+    return L, True
+
+
+@njit(cache=True)
+def _chol_solve(L, b):
+    q = b.shape[0]
+    y = np.empty(q)
+    for i in range(q):
+        s = b[i]
+        for p in range(i):
+            s -= L[i, p] * y[p]
+        y[i] = s / L[i, i]
+    for i in range(q - 1, -1, -1):
+        s = y[i]
+        for p in range(i + 1, q):
+            s -= L[p, i] * y[p]
+        y[i] = s / L[i, i]
+    return y
+
+
+@njit(cache=True)
+def _dot(a, b):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True)
+def _mv(A, x):
+    """A @ x without BLAS (sizes here are tiny, and BLAS pointers would stop numba's caching)."""
+    out = np.zeros(A.shape[0])
+    for i in range(A.shape[0]):
+        s = 0.0
+        for k in range(A.shape[1]):
+            s += A[i, k] * x[k]
+        out[i] = s
+    return out
+
+
+@njit(cache=True)
+def _spd_inverse(B):
+    """Inverse of a symmetric positive definite matrix by Cholesky; ok False if not positive definite."""
+    nx = B.shape[0]
+    L, ok = _cholesky(B, nx)
+    inv = np.zeros((nx, nx))
+    if not ok:
+        return inv, False
+    e = np.zeros(nx)
+    for i in range(nx):
+        e[:] = 0.0
+        e[i] = 1.0
+        inv[:, i] = _chol_solve(L, e)
+    return inv, True
+
+
+@njit(cache=True)
+def qp_dual(Ginv, a, C, b, rownorm):
+    """Goldfarb-Idnani: min a.x + 1/2 x.G.x s.t. C x >= b, given G^-1 (nv, nv), C (mc, nv).
+
+    Returns (x, multipliers (mc,), code): code 0 solved, 1 singular active set, 2 infeasible, 3-5 iteration limits. rownorm: |C_j| (constraint choice by scaled violation).
+    """
+    nv = a.shape[0]
+    mc = b.shape[0]
+    x = -_mv(Ginv, a)
+    CG = np.empty((mc, nv))  # rows C_j G^-1
+    for jj in range(mc):
+        CG[jj] = _mv(Ginv, C[jj])
+    lam = np.zeros(mc)
+    active = np.empty(nv, dtype=np.int64)
+    u = np.zeros(nv + 1)
+    q = 0
+    tol = 1e-12
+    for _outer in range(10 * (mc + nv) + 10):
+        # the most violated constraint (scaled); done when none is
+        p = -1
+        worst = -tol
+        for jj in range(mc):
+            s = 0.0
+            for i in range(nv):
+                s += C[jj, i] * x[i]
+            s = (s - b[jj]) / rownorm[jj]
+            if s < worst:
+                isact = False
+                for k in range(q):
+                    if active[k] == jj:
+                        isact = True
+                if not isact:
+                    worst = s
+                    p = jj
+        if p < 0:
+            for k in range(q):
+                lam[active[k]] = u[k]
+            return x, lam, 0
+        npl = C[p]
+        u[q] = 0.0
+        for _inner in range(nv + mc + 10):
+            # z = H n+, r = N* n+ with N the active rows
+            Gn = CG[p]
+            if q > 0:
+                M = np.empty((q, q))
+                for k1 in range(q):
+                    for k2 in range(q):
+                        M[k1, k2] = _dot(C[active[k1]], CG[active[k2]])
+                L, okc = _cholesky(M, q)
+                if not okc:
+                    return x, lam, 1
+                rhs = np.empty(q)
+                for k in range(q):
+                    rhs[k] = _dot(C[active[k]], Gn)
+                r = _chol_solve(L, rhs)
+                z = Gn.copy()
+                for k in range(q):
+                    z -= r[k] * CG[active[k]]
+            else:
+                r = np.zeros(0)
+                z = Gn
+            # partial step (a multiplier reaching zero)
+            t1 = np.inf
+            l = -1
+            for k in range(q):
+                if r[k] > 0.0:
+                    t = u[k] / r[k]
+                    if t < t1:
+                        t1 = t
+                        l = k
+            zn = _dot(z, npl)
+            nGn = _dot(npl, Gn)
+            sp = _dot(npl, x) - b[p]
+            if q >= nv or zn <= 1e-13 * nGn:
+                t2 = np.inf
+            else:
+                t2 = -sp / zn
+            t = min(t1, t2)
+            if t == np.inf:
+                return x, lam, 2  # infeasible
+            for k in range(q):
+                u[k] -= t * r[k]
+            u[q] += t
+            if t2 == np.inf:  # step in the dual only: drop constraint l
+                for k in range(l, q):
+                    active[k] = active[k + 1] if k + 1 < q else 0
+                    u[k] = u[k + 1]
+                q -= 1
+                continue
+            x = x + t * z
+            if t == t2:  # full step: p becomes active
+                active[q] = p
+                q += 1
+                break
+            # partial step: drop l and try p again
+            for k in range(l, q):
+                active[k] = active[k + 1] if k + 1 < q else 0
+                u[k] = u[k + 1]
+            q -= 1
+        else:
+            return x, lam, 3
+        if q > nv:
+            return x, lam, 4
+    return x, lam, 5
+
+
+# --- the SQP loop ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def _violation(c):
+    v = 0.0
+    for j in range(c.shape[0]):
+        if -c[j] > v:
+            v = -c[j]
+    return v
+
+
+@njit
+def sqp_core(evaluate, params, x0, lower, upper, maxiter, ftol, xtol, ctol):
+    """The SQP loop (see the module docstring) with ``evaluate(x, params) -> (f, g, c, J)``.
+
+    Returns (x, f, iterations, status, evaluations).
+    """
+    nx = x0.shape[0]
+    x = np.minimum(np.maximum(x0, lower), upper)
+    f, g, c, J = evaluate(x, params)
+    m = c.shape[0]
+    F = -f
+    gF = -g
+    B = np.eye(nx)
+    mu = np.zeros(m)
+    lam = np.zeros(m)
+    rho = 1e4
+    fresh = True  # B is the identity
+    resets = 0
+    status = MAXITER
+    nev = 1
+    it = 0
+    for it in range(1, maxiter + 1):
+        # QP data: variables d (nx) [and delta], rows: lower bounds, upper bounds, constraints [, delta]
+        elastic = _violation(c) > 0.0
+        nv = nx + 1 if elastic else nx
+        mc = 2 * nx + m + (2 if elastic else 0)
+        Cq = np.zeros((mc, nv))
+        bq = np.empty(mc)
+        for i in range(nx):
+            Cq[i, i] = 1.0
+            bq[i] = lower[i] - x[i]
+            Cq[nx + i, i] = -1.0
+            bq[nx + i] = x[i] - upper[i]
+        for j in range(m):
+            Cq[2 * nx + j, :nx] = J[j]
+            bq[2 * nx + j] = -c[j]
+            if elastic and c[j] < 0.0:
+                Cq[2 * nx + j, nx] = -c[j]
+        if elastic:
+            Cq[2 * nx + m, nx] = 1.0
+            bq[2 * nx + m] = 0.0
+            Cq[2 * nx + m + 1, nx] = -1.0
+            bq[2 * nx + m + 1] = -1.0
+        rown = np.empty(mc)
+        for jj in range(mc):
+            s = 0.0
+            for i in range(nv):
+                s += Cq[jj, i] * Cq[jj, i]
+            rown[jj] = math.sqrt(s) if s > 0.0 else 1.0
+        Binv, okb = _spd_inverse(B)
+        if not okb:  # lost positive definiteness to rounding: restart the quasi-Newton model
+            B = np.eye(nx)
+            Binv = np.eye(nx)
+        Ginv = np.zeros((nv, nv))
+        Ginv[:nx, :nx] = Binv
+        aq = np.zeros(nv)
+        aq[:nx] = gF
+        if elastic:
+            Ginv[nx, nx] = 1.0 / rho
+        d_full, lq, qpcode = qp_dual(Ginv, aq, Cq, bq, rown)
+        if qpcode != 0:
+            if not fresh and resets < MAX_RESETS:  # an ill-conditioned B: restart from the identity
+                B = np.eye(nx)
+                fresh = True
+                resets += 1
+                continue
+            status = QP_FAILED
+            break
+        d = d_full[:nx]
+        lam_new = lq[2 * nx: 2 * nx + m]
+        viol = _violation(c)
+        dnorm = 0.0
+        for i in range(nx):
+            if abs(d[i]) > dnorm:
+                dnorm = abs(d[i])
+        gd = _dot(gF, d)
+        if viol <= ctol and (dnorm <= xtol or abs(gd) <= ftol):
+            lam = lam_new
+            status = CONVERGED
+            break
+        # merit weights and directional derivative of the L1 merit
+        pen0 = 0.0
+        for j in range(m):
+            al = abs(lam_new[j])
+            mu[j] = max(al, 0.5 * (mu[j] + al))
+            if c[j] < 0.0:
+                pen0 += mu[j] * (-c[j])
+        phi0 = F + pen0
+        dphi = gd - pen0
+        if dphi >= 0.0:  # not a descent direction of the merit (SLSQP's exit mode 8)
+            if not fresh and resets < MAX_RESETS:
+                B = np.eye(nx)
+                fresh = True
+                resets += 1
+                continue
+            lam = lam_new
+            status = LINESEARCH
+            break
+        # SLSQP's line search: Armijo with 1/10 of the predicted decrease, backtracking by the
+        # quadratic model's minimiser (at least 0.1 of the step); after 10 cuts the last trial
+        # point is taken as it is. Taking it lets the iterates leave the grazing edge of Eq. 12
+        # (where the slope grows without bound towards a jump), as SLSQP's do.
+        alpha = 1.0
+        xn = x.copy()
+        fn, gn, cn, Jn = f, g, c, J
+        for line in range(11):
+            for i in range(nx):
+                xn[i] = min(max(x[i] + alpha * d[i], lower[i]), upper[i])
+            fn, gn, cn, Jn = evaluate(xn, params)
+            nev += 1
+            pen = 0.0
+            for j in range(m):
+                if cn[j] < 0.0:
+                    pen += mu[j] * (-cn[j])
+            h1 = -fn + pen - phi0
+            h3 = alpha * dphi
+            if h1 <= 0.1 * h3 or line == 10:
+                break
+            alpha *= max(h3 / (2.0 * (h3 - h1)), 0.1)
+        # damped BFGS on the Lagrangian F - lam.c
+        s = xn - x
+        y = (-gn) - gF
+        for j in range(m):
+            for i in range(nx):
+                y[i] -= lam_new[j] * (Jn[j, i] - J[j, i])
+        Bs = _mv(B, s)
+        sBs = _dot(s, Bs)
+        sy = _dot(s, y)
+        dF = abs(-fn - F)
+        x = xn.copy()
+        f, g, c, J = fn, gn, cn, Jn
+        F = -f
+        gF = -g
+        lam = lam_new
+        if h1 > 0.1 * h3:  # a step taken without sufficient decrease (across a jump of Eq. 12):
+            B = np.eye(nx)  # its curvature is meaningless; restart from the identity
+            fresh = True
+        elif sBs > 1e-300:
+            fresh = False
+            if sy < 0.2 * sBs:
+                theta = 0.8 * sBs / (sBs - sy)
+                y = theta * y + (1.0 - theta) * Bs
+                sy = _dot(s, y)
+            if sy > 1e-300:
+                for i in range(nx):
+                    for k in range(nx):
+                        B[i, k] += y[i] * y[k] / sy - Bs[i] * Bs[k] / sBs
+        snorm = 0.0
+        for i in range(nx):
+            snorm = max(snorm, abs(s[i]))
+        if (dF <= ftol or snorm <= xtol) and _violation(c) <= ctol:
+            status = CONVERGED
+            break
+    return x, f, it, status, nev
+
+
+@njit(cache=True)
+def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol):
+    """:func:`sqp_core` with the vacuum throw kernel :func:`evaluate_vacuum`."""
+    return sqp_core(evaluate_vacuum, params, x0, lower, upper, maxiter, ftol, xtol, ctol)
+
+
+@njit(cache=True)
+def best_of_vacuum(params, X):
+    """Index of the best state by the objective of ``params`` among the rows of X (a population)."""
+    best = -np.inf
+    k = 0
+    for i in range(X.shape[0]):
+        p, v, J, dv = release_state_loops(params[0], params[1], params[2], params[3], params[4], params[5], X[i])
+        f = vacuum_objective_of_state(p, v, J, dv, params[10][0], params[11])[0]
+        if f > best:
+            best = f
+            k = i
+    return k
