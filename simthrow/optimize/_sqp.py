@@ -177,67 +177,88 @@ def _spd_inverse(B):
 
 
 @njit(cache=True)
+def _factor_active(C, CG, active, q, L):
+    """Cholesky factor (into L's leading q x q block) of M = N' G^-1 N over the active rows; ok flag."""
+    for i in range(q):
+        for k in range(i + 1):
+            s = _dot(C[active[i]], CG[active[k]])
+            for t in range(k):
+                s -= L[i, t] * L[k, t]
+            if i == k:
+                if s <= 0.0:
+                    return False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, k] = s / L[k, k]
+    return True
+
+
+@njit(cache=True)
 def qp_dual(Ginv, a, C, b, rownorm):
     """Goldfarb-Idnani: min a.x + 1/2 x.G.x s.t. C x >= b, given G^-1 (nv, nv), C (mc, nv).
 
-    Returns (x, multipliers (mc,), code): code 0 solved, 1 singular active set, 2 infeasible, 3-5 iteration limits. rownorm: |C_j| (constraint choice by scaled violation).
+    Returns (x, multipliers (mc,), code): code 0 solved, 1 singular active set, 2 infeasible,
+    3 iteration limit. rownorm: |C_j| (the constraint to add is the most violated after scaling).
+    The Cholesky factor L of M = N' G^-1 N (N the active rows) grows by one row per added
+    constraint and is refactored when one is dropped; rows C_j G^-1 are computed when first needed.
     """
     nv = a.shape[0]
     mc = b.shape[0]
     x = -_mv(Ginv, a)
-    CG = np.empty((mc, nv))  # rows C_j G^-1
-    for jj in range(mc):
-        CG[jj] = _mv(Ginv, C[jj])
     lam = np.zeros(mc)
-    active = np.empty(nv, dtype=np.int64)
+    CG = np.empty((mc, nv))
+    have = np.zeros(mc, dtype=np.bool_)
+    isact = np.zeros(mc, dtype=np.bool_)
+    active = np.zeros(nv, dtype=np.int64)
     u = np.zeros(nv + 1)
+    L = np.zeros((nv + 1, nv + 1))
+    rhs = np.empty(nv + 1)
+    r = np.empty(nv + 1)
+    z = np.empty(nv)
     q = 0
     tol = 1e-12
     for _outer in range(10 * (mc + nv) + 10):
-        # the most violated constraint (scaled); done when none is
         p = -1
         worst = -tol
         for jj in range(mc):
-            s = 0.0
-            for i in range(nv):
-                s += C[jj, i] * x[i]
-            s = (s - b[jj]) / rownorm[jj]
+            if isact[jj]:
+                continue
+            s = (_dot(C[jj], x) - b[jj]) / rownorm[jj]
             if s < worst:
-                isact = False
-                for k in range(q):
-                    if active[k] == jj:
-                        isact = True
-                if not isact:
-                    worst = s
-                    p = jj
+                worst = s
+                p = jj
         if p < 0:
             for k in range(q):
                 lam[active[k]] = u[k]
             return x, lam, 0
+        if not have[p]:
+            CG[p] = _mv(Ginv, C[p])
+            have[p] = True
         npl = C[p]
+        Gn = CG[p]
+        nGn = _dot(npl, Gn)
         u[q] = 0.0
         for _inner in range(nv + mc + 10):
-            # z = H n+, r = N* n+ with N the active rows
-            Gn = CG[p]
-            if q > 0:
-                M = np.empty((q, q))
-                for k1 in range(q):
-                    for k2 in range(q):
-                        M[k1, k2] = _dot(C[active[k1]], CG[active[k2]])
-                L, okc = _cholesky(M, q)
-                if not okc:
-                    return x, lam, 1
-                rhs = np.empty(q)
-                for k in range(q):
-                    rhs[k] = _dot(C[active[k]], Gn)
-                r = _chol_solve(L, rhs)
-                z = Gn.copy()
-                for k in range(q):
-                    z -= r[k] * CG[active[k]]
-            else:
-                r = np.zeros(0)
-                z = Gn
-            # partial step (a multiplier reaching zero)
+            # r = M^-1 N' G^-1 n+ and z = G^-1 n+ - G^-1 N r (the primal step direction)
+            for k in range(q):
+                rhs[k] = _dot(C[active[k]], Gn)
+            for i in range(q):
+                s = rhs[i]
+                for t in range(i):
+                    s -= L[i, t] * r[t]
+                r[i] = s / L[i, i]
+            for i in range(q - 1, -1, -1):
+                s = r[i]
+                for t in range(i + 1, q):
+                    s -= L[t, i] * r[t]
+                r[i] = s / L[i, i]
+            for i in range(nv):
+                z[i] = Gn[i]
+            for k in range(q):
+                rk = r[k]
+                row = CG[active[k]]
+                for i in range(nv):
+                    z[i] -= rk * row[i]
             t1 = np.inf
             l = -1
             for k in range(q):
@@ -247,39 +268,47 @@ def qp_dual(Ginv, a, C, b, rownorm):
                         t1 = t
                         l = k
             zn = _dot(z, npl)
-            nGn = _dot(npl, Gn)
-            sp = _dot(npl, x) - b[p]
             if q >= nv or zn <= 1e-13 * nGn:
                 t2 = np.inf
             else:
-                t2 = -sp / zn
+                t2 = -(_dot(npl, x) - b[p]) / zn
             t = min(t1, t2)
             if t == np.inf:
                 return x, lam, 2  # infeasible
             for k in range(q):
                 u[k] -= t * r[k]
             u[q] += t
-            if t2 == np.inf:  # step in the dual only: drop constraint l
-                for k in range(l, q):
-                    active[k] = active[k + 1] if k + 1 < q else 0
-                    u[k] = u[k + 1]
-                q -= 1
-                continue
-            x = x + t * z
-            if t == t2:  # full step: p becomes active
-                active[q] = p
-                q += 1
-                break
-            # partial step: drop l and try p again
-            for k in range(l, q):
-                active[k] = active[k + 1] if k + 1 < q else 0
+            if t2 < np.inf:
+                for i in range(nv):
+                    x[i] += t * z[i]
+                if t == t2:  # full step: p joins the active set, L grows by one row
+                    for i in range(q):
+                        s = rhs[i]
+                        for k in range(i):
+                            s -= L[q, k] * L[i, k]
+                        L[q, i] = s / L[i, i]
+                    s = nGn
+                    for k in range(q):
+                        s -= L[q, k] * L[q, k]
+                    if s <= 1e-14 * nGn:
+                        return x, lam, 1
+                    L[q, q] = math.sqrt(s)
+                    active[q] = p
+                    isact[p] = True
+                    q += 1
+                    break
+            # a multiplier reached zero: drop constraint l, refactor, and try p again
+            isact[active[l]] = False
+            for k in range(l, q - 1):
+                active[k] = active[k + 1]
                 u[k] = u[k + 1]
+            u[q - 1] = u[q]
             q -= 1
+            if not _factor_active(C, CG, active, q, L):
+                return x, lam, 1
         else:
             return x, lam, 3
-        if q > nv:
-            return x, lam, 4
-    return x, lam, 5
+    return x, lam, 3
 
 
 # --- the SQP loop ---------------------------------------------------------------------------------------

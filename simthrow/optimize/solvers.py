@@ -1,5 +1,10 @@
-"""Solvers of the RSOP and the KTOP: one local SQP run (SLSQP with exact gradients) from a guess,
-the study's procedures Opt1..Opt11 (spec section 3), and a seeded multi-start default solve.
+"""Solvers of the RSOP and the KTOP: one local SQP run from a guess, the study's procedures
+Opt1..Opt11 (spec section 3), and a seeded multi-start default solve.
+
+Two local solvers (``local=``): "sqp", the compiled SQP of :mod:`simthrow.optimize._sqp` (the default;
+used wherever the problem provides a compiled kernel, see :meth:`ThrowProblem.compiled_terms`), and
+"slsqp", scipy's SLSQP with exact gradients, the reference the documented study tables were first
+computed with (kept bit for bit: the same guesses, the same calls).
 """
 
 from __future__ import annotations
@@ -9,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from simthrow.errors import InputError
+from simthrow.optimize import _sqp
 from simthrow.optimize.problems import ThrowProblem
 
 # (objective, reach constraint Eq. 13, guess strategy, population size)
@@ -26,6 +33,11 @@ PROCEDURES = {
     "opt11": ("eq12", False, "best_of", 1000),
 }
 """The study's optimisation procedures: each is one local SQP run from its initial guess."""
+
+LOCAL_SOLVERS = ("sqp", "slsqp")
+"""Local solvers: the compiled SQP and scipy's SLSQP."""
+
+DEFAULT_LOCAL = "sqp"
 
 FEASIBILITY_TOL = 1e-9
 """Bound/constraint violation [rad, rad/s] accepted in a returned solution."""
@@ -53,14 +65,25 @@ def check_procedure(name: str) -> str:
     return key
 
 
+def check_local(name: str) -> str:
+    """A local solver name ("sqp" or "slsqp"); an InputError lists the valid ones."""
+    key = str(name).strip().lower()
+    if key not in LOCAL_SOLVERS:
+        raise InputError(f"unknown local solver {name!r}; choose from {', '.join(LOCAL_SOLVERS)}")
+    return key
+
+
 def procedure_problem(problem: ThrowProblem, procedure: str) -> ThrowProblem:
     """The problem as a procedure poses it (its objective and whether Eq. 13 is added)."""
     objective, reach, _, _ = PROCEDURES[check_procedure(procedure)]
     return problem.variant(objective=objective, reach_constraint=reach)
 
 
-def initial_guess(problem: ThrowProblem, procedure: str, rng: np.random.Generator) -> np.ndarray:
-    """The initial guess (2n,) of a procedure (spec section 3); populations are ranked by Eq. 12."""
+def initial_guess(problem: ThrowProblem, procedure: str, rng: np.random.Generator, *,
+                  compiled: bool = False) -> np.ndarray:
+    """The initial guess (2n,) of a procedure (spec section 3); populations are ranked by Eq. 12.
+
+    compiled: rank with the compiled kernel (the same Eq. 12 to rounding) instead of numpy."""
     _, _, strategy, size = PROCEDURES[check_procedure(procedure)]
     n = problem.n
     if strategy == "random":
@@ -74,18 +97,39 @@ def initial_guess(problem: ThrowProblem, procedure: str, rng: np.random.Generato
         signs = ((np.arange(2 ** n)[:, None] >> np.arange(n)) & 1) * 2.0 - 1.0
         cands = np.repeat(x[None, :], 2 ** n, axis=0)
         cands[:, n:] = signs * problem.limits.qdot_max
-        return _best(problem, cands)
-    return _best(problem, problem.random_states(rng, size))
+        return _best(problem, cands, compiled)
+    return _best(problem, problem.random_states(rng, size), compiled)
 
 
-def _best(problem: ThrowProblem, cands: np.ndarray) -> np.ndarray:
+def _best(problem: ThrowProblem, cands: np.ndarray, compiled: bool = False) -> np.ndarray:
     ranked = problem.variant(objective="eq12")
+    terms = ranked.compiled_terms() if compiled else None
+    if terms is not None:
+        return cands[_sqp.best_of_vacuum(terms, cands)].copy()
     return cands[int(np.argmax(ranked.value(cands)))].copy()
 
 
-def solve_local(problem: ThrowProblem, x0, *, maxiter: int = 200, ftol: float = 1e-10) -> LocalResult:
-    """One SLSQP run from x0 with exact gradients; the result is clipped into the bounds."""
-    x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
+SQP_FTOL = 1e-12
+"""The compiled SQP stops when a step changes the objective by less than this [m] (or moves x by less
+than SQP_XTOL), every constraint met within SQP_CTOL [rad]."""
+SQP_XTOL = 1e-12
+SQP_CTOL = 1e-10
+
+
+def solve_local(problem: ThrowProblem, x0, *, local: str = DEFAULT_LOCAL, maxiter: int = 200,
+                ftol: float = 1e-10) -> LocalResult:
+    """One local solve from x0: the compiled SQP (local "sqp", where the problem has a compiled
+    kernel) or SLSQP with exact gradients (local "slsqp", ftol its tolerance); the result is
+    clipped into the bounds."""
+    lower, upper = problem.lower, problem.upper
+    x0 = np.clip(np.asarray(x0, dtype=float), lower, upper)
+    terms = problem.compiled_terms() if check_local(local) == "sqp" else None
+    if terms is not None:
+        x, f, iterations, status, _ = _sqp.solve_vacuum(terms, x0, lower, upper, maxiter,
+                                                        SQP_FTOL, SQP_XTOL, SQP_CTOL)
+        f0 = _sqp.evaluate_vacuum(x0, terms)[0]
+        return LocalResult(x=x, f=float(f), x_guess=x0, f_guess=float(f0), iterations=int(iterations),
+                           converged=status == _sqp.CONVERGED)
 
     def fun(x):
         f, g = problem.value_and_gradient_one(x)
@@ -111,10 +155,12 @@ def solve_local(problem: ThrowProblem, x0, *, maxiter: int = 200, ftol: float = 
     return LocalResult(x=x, f=f, x_guess=x0, f_guess=f0, iterations=int(res.nit), converged=bool(res.success))
 
 
-def run_procedure(problem: ThrowProblem, procedure: str, rng: np.random.Generator) -> LocalResult:
+def run_procedure(problem: ThrowProblem, procedure: str, rng: np.random.Generator, *,
+                  local: str = DEFAULT_LOCAL) -> LocalResult:
     """One trial of a study procedure: its guess, then one local solve of its problem variant."""
     posed = procedure_problem(problem, procedure)
-    return solve_local(posed, initial_guess(posed, procedure, rng))
+    guess = initial_guess(posed, procedure, rng, compiled=check_local(local) == "sqp")
+    return solve_local(posed, guess, local=local)
 
 
 def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, starts: int = 12,
