@@ -495,3 +495,20 @@ def best_of_vacuum(params, X):
             best = f
             k = i
     return k
+
+
+@njit(cache=True)
+def values_vacuum(params, X):
+    """Objective of each state (row) of X under ``params`` (a population's values)."""
+    out = np.empty(X.shape[0])
+    for i in range(X.shape[0]):
+        p, v, J, dv = release_state_loops(params[0], params[1], params[2], params[3], params[4], params[5], X[i])
+        out[i] = vacuum_objective_of_state(p, v, J, dv, params[10][0], params[11])[0]
+    return out
+
+
+@njit(cache=True)
+def constraint_violation_vacuum(params, x):
+    """Largest violation of the inequality constraints c(x) >= 0 at x (0 when met)."""
+    c = evaluate_vacuum(x, params)[2]
+    return _violation(c)

@@ -16,6 +16,7 @@ from scipy.optimize import minimize
 
 from simthrow.errors import InputError
 from simthrow.optimize import _sqp
+from simthrow.model.limits import max_speed_for_displacement
 from simthrow.optimize.problems import ThrowProblem
 
 # (objective, reach constraint Eq. 13, guess strategy, population size)
@@ -163,23 +164,64 @@ def run_procedure(problem: ThrowProblem, procedure: str, rng: np.random.Generato
     return solve_local(posed, guess, local=local)
 
 
+CENTRE_POWER = 3.0
+"""Concentration of the KTOP's second population towards the middle of each joint's range."""
+
+
+def room_edge_states(problem: ThrowProblem, rng: np.random.Generator, count: int) -> np.ndarray:
+    """KTOP release states (count, 2n) that move every joint as fast as its room allows.
+
+    q = centre + half-range * sign(u) |u|^CENTRE_POWER with u uniform in [-1, 1] (most joints near
+    the middle of their range, where the room is largest), qdot = +-(the largest speed whose least
+    displacement fits on both sides of q) with random signs. KTOP optima look like this: at low
+    acceleration limits every joint that matters sits on its Eq. 16 constraint, and the best of the
+    nearly equal local optima (they differ in where the wrist and base joints sit in their ranges)
+    put the wide-range joints near the middle at nearly full speed. Uniform draws reach that basin
+    from one start in 15 to 100 on the 6R at 0.5 rad/s^2; these draws from one in 4 to 12.
+    """
+    lim = problem.limits
+    centre = 0.5 * (lim.q_min + lim.q_max)
+    half = 0.5 * (lim.q_max - lim.q_min)
+    u = rng.uniform(-1.0, 1.0, size=(count, problem.n))
+    q = np.clip(centre + half * np.sign(u) * np.abs(u) ** CENTRE_POWER, lim.q_min, lim.q_max)
+    room = np.minimum(q - lim.q_min, lim.q_max - q)
+    top = np.minimum(lim.qdot_max, max_speed_for_displacement(room, lim.accel, lim.jerk))
+    signs = rng.choice(np.array([-1.0, 1.0]), size=(count, problem.n))
+    return np.concatenate([q, signs * top], axis=1)
+
+
 def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, starts: int = 12,
-          extra_guesses=()) -> LocalResult:
+          edge_population: int = 2000, edge_starts: int = 36, extra_guesses=(),
+          local: str = DEFAULT_LOCAL) -> LocalResult:
     """Seeded multi-start solve aimed at the global optimum (Eq. 12 objective).
 
-    Draws ``population`` random states, runs a local solve from each of the ``starts`` best (plus any
-    ``extra_guesses``), and returns the best feasible result. The same seed gives the same answer.
+    Draws ``population`` random states and runs a local solve from each of the ``starts`` best (plus
+    any ``extra_guesses``); a KTOP also draws ``edge_population`` states of
+    :func:`room_edge_states` and solves from their ``edge_starts`` best. Returns the best feasible
+    result. The same seed gives the same answer. See docs/solvers.md for why the KTOP needs the
+    second population (its first one alone misses the 6R's optimum at 0.5 rad/s^2 for some seeds).
     """
+    local = check_local(local)
     rng = np.random.default_rng(seed)
     posed = problem.variant(objective="eq12")
-    cands = posed.random_states(rng, population)
-    values = posed.value(cands)
-    order = np.argsort(-values)[:starts]
-    guesses = [cands[i] for i in order] + [np.asarray(g, dtype=float) for g in extra_guesses]
+    terms = posed.compiled_terms() if local == "sqp" else None
+
+    def ranked(cands, count):
+        values = _sqp.values_vacuum(terms, cands) if terms is not None else posed.value(cands)
+        return [cands[i] for i in np.argsort(-values)[:count]]
+
+    guesses = ranked(posed.random_states(rng, population), starts)
+    if posed.kind == "ktop" and edge_starts > 0:
+        guesses += ranked(room_edge_states(posed, rng, edge_population), edge_starts)
+    guesses += [np.asarray(g, dtype=float) for g in extra_guesses]
     best = None
     for g in guesses:
-        r = solve_local(posed, g)
-        if posed.violation(r.x)[0] > FEASIBILITY_TOL:
+        r = solve_local(posed, g, local=local)
+        if terms is not None:
+            violation = _sqp.constraint_violation_vacuum(terms, r.x)  # x is within the bounds
+        else:
+            violation = posed.violation(r.x)[0]
+        if violation > FEASIBILITY_TOL:
             continue
         if best is None or r.f > best.f:
             best = r
