@@ -11,7 +11,7 @@ from simthrow.optimize.solve import problem_for
 from simthrow.io import to_json
 from simthrow.optimize.solvers import PROCEDURES, check_procedure
 from simthrow.cli.common import ArgumentParser, CliError, add_arm_options, arm_from_args, non_negative_int, positive_int, positive_limits, positive_number
-from simthrow.cli.rsop import procedure_name
+from simthrow.cli.rsop import add_local_option, procedure_name
 
 
 def procedure_list(text: str) -> list:
@@ -81,6 +81,7 @@ def add_parser(sub) -> None:
                    help="trials per procedure (default 1000, as in the study)")
     r.add_argument("--procedures", type=procedure_list, metavar="LIST", default=list(PROCEDURES),
                    help="comma-separated procedures (default opt1,...,opt11)")
+    add_local_option(r)
     add_run_options(r)
     r.set_defaults(run=run_rsop)
 
@@ -95,6 +96,7 @@ def add_parser(sub) -> None:
     k.add_argument("--jerk", type=positive_number, metavar="J", help="jerk limit [rad/s^3] (default none)")
     k.add_argument("--procedure", type=procedure_name, metavar="OPT", default="opt9",
                    help="procedure of the trials (default opt9: best of 100 random guesses)")
+    add_local_option(k)
     add_run_options(k)
     k.set_defaults(run=run_ktop)
 
@@ -107,6 +109,7 @@ def add_parser(sub) -> None:
     g.add_argument("--best-of", type=positive_list, metavar="LIST", default=[1, 3, 10, 30],
                    help="N of the best-of-N strategies (default 1,3,10,30)")
     g.add_argument("--no-de", action="store_true", help="leave out differential evolution")
+    add_local_option(g)
     add_run_options(g)
     g.set_defaults(run=run_compare)
 
@@ -131,6 +134,7 @@ def add_parser(sub) -> None:
     a.add_argument("--6r-step", dest="sixr_step", type=positive_number, default=0.025, metavar="DL",
                    help="grid spacing [m] of the 6R design (default 0.025)")
     a.add_argument("--page", type=Path, metavar="FILE", help="write the results page (markdown) here")
+    add_local_option(a)
     add_run_options(a, seed=True)
     a.set_defaults(run=run_all)
 
@@ -156,7 +160,8 @@ def run_rsop(args) -> int:
 
     kw = run_settings(args)
     arm, prob = _arm_problem(args)
-    table = rsop_table(prob, trials=args.trials, procedures=args.procedures, seed=args.seed, name=arm.name, **kw)
+    table = rsop_table(prob, trials=args.trials, procedures=args.procedures, seed=args.seed, name=arm.name,
+                       local=args.local, **kw)
     written = report.write_rsop_table(args.out, table) if args.out else []
     return _emit(args, table, report.rsop_table_rows(table).markdown(), written)
 
@@ -168,7 +173,8 @@ def run_ktop(args) -> int:
     kw = run_settings(args)
     arm = arm_from_args(args)
     sweep = ktop_sweep(arm, accels=args.accels or STUDY_ACCELS, jerk=args.jerk, trials=args.trials,
-                       procedure=args.procedure, velocity=args.velocity, seed=args.seed, **kw)
+                       procedure=args.procedure, velocity=args.velocity, seed=args.seed,
+                       local=args.local, **kw)
     written = report.write_ktop_sweeps(args.out, [sweep]) if args.out else []
     return _emit(args, sweep, report.ktop_sweep_rows(sweep).markdown(), written)
 
@@ -183,7 +189,7 @@ def run_compare(args) -> int:
         raise CliError(f"--best-of takes whole numbers >= 1, got {args.best_of}")
     arm, prob = _arm_problem(args)
     comp = compare_global(prob, repeats=args.repeats, best_of=best_of, differential=not args.no_de,
-                          seed=args.seed, name=arm.name, **kw)
+                          seed=args.seed, name=arm.name, local=args.local, **kw)
     written = report.write_comparisons(args.out, [comp]) if args.out else []
     return _emit(args, comp, report.compare_rows(comp).markdown(), written)
 
@@ -217,6 +223,6 @@ def run_all(args) -> int:
     if args.sixr_step > 0.2:
         raise CliError(f"--6r-step must be at most 0.2 m, got {args.sixr_step}")
     suite(args.out, args.page, trials=args.trials, repeats=args.repeats, jerk=args.jerk, seed=args.seed,
-          design_points=args.rr_points, design_step=args.sixr_step, **kw)
+          design_points=args.rr_points, design_step=args.sixr_step, local=args.local, **kw)
     print(f"wrote the results into {args.out}" + (f" and the page {args.page}" if args.page else ""))
     return 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from simthrow.optimize.solve import optimize
 from simthrow.cli.common import add_arm_options, arm_from_args, positive_limits, solution_summary
-from simthrow.cli.rsop import procedure_name
+from simthrow.cli.rsop import add_local_option, procedure_name
 
 
 def add_parser(sub) -> None:
@@ -20,12 +20,13 @@ def add_parser(sub) -> None:
                    help="jerk limit [rad/s^3], one value or a list (default: acceleration limit only)")
     p.add_argument("--procedure", type=procedure_name, metavar="OPT",
                    help="run one trial of a study procedure (opt1..opt11) instead of the multi-start solve")
+    add_local_option(p)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     arm = arm_from_args(args)
     sol = optimize(arm, "ktop", accel=args.accel, jerk=args.jerk, qdot_max=args.velocity, seed=args.seed,
-                   procedure=args.procedure)
+                   procedure=args.procedure, local=args.local)
     print(sol.to_json() if args.json else solution_summary(sol))
     return 0

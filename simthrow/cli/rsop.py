@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from simthrow.optimize.solve import optimize
 from simthrow.cli.common import add_arm_options, arm_from_args, solution_summary
-from simthrow.optimize.solvers import PROCEDURES, check_procedure
+from simthrow.optimize.solvers import DEFAULT_LOCAL, LOCAL_SOLVERS, PROCEDURES, check_procedure
 
 
 def add_parser(sub) -> None:
@@ -16,7 +16,14 @@ def add_parser(sub) -> None:
     p.add_argument("--procedure", type=procedure_name, metavar="OPT",
                    help=f"run one trial of a study procedure ({', '.join(PROCEDURES)}) instead of the "
                    "multi-start solve")
+    add_local_option(p)
     p.set_defaults(run=run)
+
+
+def add_local_option(parser) -> None:
+    """--local sqp|slsqp: the local solver."""
+    parser.add_argument("--local", choices=LOCAL_SOLVERS, default=DEFAULT_LOCAL,
+                        help="local solver: sqp (compiled, the default) or slsqp (scipy's, the reference)")
 
 
 def procedure_name(text: str) -> str:
@@ -30,6 +37,7 @@ def procedure_name(text: str) -> str:
 
 def run(args) -> int:
     arm = arm_from_args(args)
-    sol = optimize(arm, "rsop", qdot_max=args.velocity, seed=args.seed, procedure=args.procedure)
+    sol = optimize(arm, "rsop", qdot_max=args.velocity, seed=args.seed, procedure=args.procedure,
+                   local=args.local)
     print(sol.to_json() if args.json else solution_summary(sol))
     return 0

@@ -26,7 +26,7 @@ from simthrow.model.arm import Arm
 from simthrow.optimize.solve import problem_for
 from simthrow.optimize.problems import ThrowProblem
 from simthrow.io import jsonable
-from simthrow.optimize.solvers import check_procedure, run_procedure, solve
+from simthrow.optimize.solvers import DEFAULT_LOCAL, check_local, check_procedure, run_procedure, solve
 from simthrow.experiments.parallel import batches, default_jobs, run_tasks, trial_rng
 from simthrow.experiments.trials import FEASIBLE_TOL, SUCCESS_TOLERANCE, procedure_number, warm_up
 
@@ -42,7 +42,7 @@ def _seed_int(seed: int, stream: int, rep: int) -> int:
 
 
 def _run_strategy(problem: ThrowProblem, strategy: str, size: int, procedure: str, seed: int,
-                  stream: int, reps) -> np.ndarray:
+                  stream: int, reps, local: str = DEFAULT_LOCAL) -> np.ndarray:
     """Repetitions ``reps`` of one strategy: array (len, 2) of distance [m] and time [s]."""
     warm_up(problem)
     throw = problem.variant(reach_constraint=False)
@@ -54,10 +54,10 @@ def _run_strategy(problem: ThrowProblem, strategy: str, size: int, procedure: st
             t0 = time.perf_counter()
             if strategy == "best_of":
                 rng = trial_rng(seed, stream, rep)
-                results = [run_procedure(problem, procedure, rng).x for _ in range(size)]
+                results = [run_procedure(problem, procedure, rng, local=local).x for _ in range(size)]
                 x = results[int(np.argmax(throw.distance(np.stack(results))))]
             elif strategy == "multistart":
-                x = solve(problem, seed=_seed_int(seed, stream, rep)).x
+                x = solve(problem, seed=_seed_int(seed, stream, rep), local=local).x
             elif strategy == "differential_evolution":
                 res = differential_evolution(lambda xs: -posed.value(xs.T), bounds, vectorized=True,
                                              updating="deferred", seed=trial_rng(seed, stream, rep))
@@ -95,9 +95,11 @@ class GlobalComparison:
     best_known: float
     rows: tuple
     wall_time_s: float
+    local: str = DEFAULT_LOCAL
 
     def to_dict(self) -> dict:
         return {"experiment": "global_comparison", "arm": self.arm, "procedure": self.procedure,
+                "local": self.local,
                 "repeats": self.repeats, "seed": self.seed, "best_known": self.best_known,
                 "success_tolerance": SUCCESS_TOLERANCE, "hit_tolerance": HIT_TOLERANCE,
                 "wall_time_s": self.wall_time_s, "rows": [jsonable(r) for r in self.rows]}
@@ -106,7 +108,7 @@ class GlobalComparison:
 def compare_global(arm: Arm | ThrowProblem, *, repeats: int = 100, best_of=DEFAULT_BEST_OF,
                    procedure: str = "opt9", differential: bool = True, seed: int = 0,
                    jobs: int | None = None, backend: str = "loky", scheduler: str | None = None,
-                   progress: bool = False, name: str | None = None) -> GlobalComparison:
+                   progress: bool = False, name: str | None = None, local: str = DEFAULT_LOCAL) -> GlobalComparison:
     """Compare best-of-N of a study procedure, the multi-start solve and differential evolution."""
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
@@ -120,7 +122,8 @@ def compare_global(arm: Arm | ThrowProblem, *, repeats: int = 100, best_of=DEFAU
     if differential:
         strategies.append(("differential_evolution", "differential_evolution", 1, 90002))
     size = max(1, min(25, repeats // (2 * jobs) or 1))
-    tasks = [(problem, kind, n, procedure, seed, stream, chunk)
+    local = check_local(local)
+    tasks = [(problem, kind, n, procedure, seed, stream, chunk, local)
              for _, kind, n, stream in strategies for chunk in batches(range(repeats), size)]
     t0 = time.perf_counter()
     outcomes = run_tasks(_run_strategy, tasks, jobs=jobs, backend=backend, scheduler=scheduler,
@@ -137,4 +140,5 @@ def compare_global(arm: Arm | ThrowProblem, *, repeats: int = 100, best_of=DEFAU
                                 hit_pct=float(100 * np.mean(d >= (1 - HIT_TOLERANCE) * best_known)),
                                 time_ms=float(1e3 * t.mean()), repeats=repeats))
     return GlobalComparison(arm=name, procedure=procedure, repeats=repeats, seed=seed,
-                            best_known=best_known, rows=tuple(rows), wall_time_s=wall)
+                            best_known=best_known, rows=tuple(rows), wall_time_s=wall,
+                            local=local)

@@ -17,7 +17,7 @@ import numpy as np
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import problem_for
 from simthrow.io import jsonable
-from simthrow.optimize.solvers import check_procedure, solve, solve_local
+from simthrow.optimize.solvers import DEFAULT_LOCAL, check_local, check_procedure, solve, solve_local
 from simthrow.experiments.parallel import batch_size, batches, default_jobs, run_tasks
 from simthrow.experiments.trials import FEASIBLE_TOL, BatchMeasures, measure, procedure_number, run_batch
 
@@ -63,9 +63,10 @@ class KtopSweep:
     backend: str
     wall_time_s: float
     rows: tuple
+    local: str = DEFAULT_LOCAL
 
     def to_dict(self) -> dict:
-        return {"experiment": "ktop_sweep", "arm": self.arm, "trials": self.trials, "seed": self.seed,
+        return {"experiment": "ktop_sweep", "local": self.local, "arm": self.arm, "trials": self.trials, "seed": self.seed,
                 "procedure": self.procedure, "jerk": self.jerk, "rsop_optimum": self.rsop_optimum,
                 "jobs": self.jobs, "backend": self.backend, "wall_time_s": self.wall_time_s,
                 "time_statistic": "mean over trials, per optimisation, guess generation included",
@@ -74,10 +75,12 @@ class KtopSweep:
 
 def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, trials: int = 1000,
                procedure: str = "opt9", velocity=None, seed: int = 0, jobs: int | None = None,
-               backend: str = "loky", scheduler: str | None = None, progress: bool = False) -> KtopSweep:
+               backend: str = "loky", scheduler: str | None = None, progress: bool = False,
+               local: str = DEFAULT_LOCAL) -> KtopSweep:
     """Run the sweep on an arm, one row per acceleration limit [rad/s^2] (the same on every joint).
 
     jerk [rad/s^3]: optional jerk limit; velocity [rad/s]: speed limit override (default the model's).
+    local: the local solver of every solve ("sqp" or "slsqp").
     """
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
@@ -85,14 +88,15 @@ def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, tria
     if not accels:
         raise ValueError("give at least one acceleration limit")
     procedure = check_procedure(procedure)
+    local = check_local(local)
     jobs = jobs or default_jobs()
     rsop = problem_for(arm, "rsop", qdot_max=velocity)
-    x_rsop = solve(rsop, seed=seed).x
+    x_rsop = solve(rsop, seed=seed, local=local).x
     rsop_best = float(rsop.distance(x_rsop)[0])
     problems = [problem_for(arm, "ktop", accel=a, jerk=jerk, qdot_max=velocity) for a in accels]
     size = batch_size(trials * len(accels), jobs)
     k = procedure_number(procedure)
-    tasks = [(prob, procedure, seed, 1000 * (i + 1) + k, chunk)
+    tasks = [(prob, procedure, seed, 1000 * (i + 1) + k, chunk, local)
              for i, prob in enumerate(problems) for chunk in batches(range(trials), size)]
     t0 = time.perf_counter()
     label = f"KTOP {arm.name}" + (f" (jerk {jerk:g})" if jerk else "")
@@ -103,17 +107,17 @@ def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, tria
     for i, (a, prob) in enumerate(zip(accels, problems)):
         parts = [o for t, o in zip(tasks, outcomes) if t[3] == 1000 * (i + 1) + k]
         m = measure(np.concatenate(parts))
-        guess_dist, guess_ok = _from_rsop_optimum(prob, x_rsop)
+        guess_dist, guess_ok = _from_rsop_optimum(prob, x_rsop, local)
         rows.append(SweepRow(accel=a, rsop_guess=guess_dist, rsop_guess_feasible=guess_ok,
                              **{f: getattr(m, f) for f in BatchMeasures.__dataclass_fields__}))
     return KtopSweep(arm=arm.name, trials=trials, seed=seed, procedure=procedure,
                      jerk=None if jerk is None else float(jerk), rsop_optimum=rsop_best, jobs=jobs,
-                     backend=backend, wall_time_s=wall, rows=tuple(rows))
+                     backend=backend, wall_time_s=wall, rows=tuple(rows), local=local)
 
 
-def _from_rsop_optimum(problem, x_rsop) -> tuple:
+def _from_rsop_optimum(problem, x_rsop, local: str = DEFAULT_LOCAL) -> tuple:
     """(distance, feasible) of one local Eq. 12 KTOP solve started from the RSOP optimum."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        res = solve_local(problem.variant(objective="eq12"), x_rsop)
+        res = solve_local(problem.variant(objective="eq12"), x_rsop, local=local)
         ok = bool(problem.violation(res.x)[0] <= FEASIBLE_TOL)
         return (float(problem.distance(res.x)[0]) if ok else 0.0), ok

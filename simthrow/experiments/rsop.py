@@ -16,7 +16,7 @@ from simthrow.model.arm import Arm
 from simthrow.optimize.solve import problem_for
 from simthrow.optimize.problems import ThrowProblem
 from simthrow.io import jsonable
-from simthrow.optimize.solvers import PROCEDURES, check_procedure
+from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_procedure, check_local
 from simthrow.experiments.parallel import batch_size, batches, default_jobs, run_tasks
 from simthrow.experiments.trials import BatchMeasures, measure, procedure_number, run_batch
 
@@ -55,6 +55,7 @@ class RsopTable:
     backend: str
     wall_time_s: float
     rows: tuple
+    local: str = DEFAULT_LOCAL
 
     def row(self, procedure: str) -> ProcedureRow:
         key = check_procedure(procedure)
@@ -66,26 +67,29 @@ class RsopTable:
     def to_dict(self) -> dict:
         return {"experiment": "rsop_table", "arm": self.arm, "trials": self.trials, "seed": self.seed,
                 "jobs": self.jobs, "backend": self.backend, "wall_time_s": self.wall_time_s,
+                "local": self.local,
                 "time_statistic": "mean over trials, per optimisation, guess generation included",
                 "rows": [jsonable(r) for r in self.rows]}
 
 
 def rsop_table(arm: Arm | ThrowProblem, *, trials: int = STUDY_TRIALS, procedures=None, seed: int = 0,
                jobs: int | None = None, backend: str = "loky", scheduler: str | None = None,
-               progress: bool = False, name: str | None = None) -> RsopTable:
+               progress: bool = False, name: str | None = None, local: str = DEFAULT_LOCAL) -> RsopTable:
     """Run ``trials`` trials of each procedure (default all of Opt1..Opt11) on an arm's RSOP.
 
     arm: an :class:`Arm` (its RSOP with the model's limits) or a ready RSOP :class:`ThrowProblem`.
-    jobs: worker processes (default: all CPUs). progress: tqdm bar on stderr.
+    jobs: worker processes (default: all CPUs). progress: tqdm bar on stderr. local: the local
+    solver, "sqp" (compiled) or "slsqp" (scipy's, which the documented tables were first made with).
     """
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
     problem = problem_for(arm, "rsop") if isinstance(arm, Arm) else arm
     name = name or (arm.name if isinstance(arm, Arm) else "arm")
     procs = [check_procedure(p) for p in (procedures or PROCEDURES)]
+    local = check_local(local)
     jobs = jobs or default_jobs()
     size = batch_size(trials * len(procs), jobs)
-    tasks = [(problem, p, seed, procedure_number(p), chunk)
+    tasks = [(problem, p, seed, procedure_number(p), chunk, local)
              for p in procs for chunk in batches(range(trials), size)]
     t0 = time.perf_counter()
     outcomes = run_tasks(run_batch, tasks, jobs=jobs, backend=backend, scheduler=scheduler,
@@ -96,4 +100,4 @@ def rsop_table(arm: Arm | ThrowProblem, *, trials: int = STUDY_TRIALS, procedure
         parts = [o for t, o in zip(tasks, outcomes) if t[1] == p]
         rows.append(ProcedureRow.from_measures(p, measure(np.concatenate(parts))))
     return RsopTable(arm=name, trials=trials, seed=seed, jobs=jobs, backend=backend, wall_time_s=wall,
-                     rows=tuple(rows))
+                     rows=tuple(rows), local=local)

@@ -24,20 +24,22 @@ SUITE_REPEATS = 100
 def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int = STUDY_TRIALS,
             repeats: int = SUITE_REPEATS, jerk: float = SUITE_JERK, seed: int = 0, jobs: int | None = None,
             backend: str = "loky", scheduler: str | None = None, progress: bool = False,
-            arms=tuple(BUILTIN_ARMS), design_points: int = 41, design_step: float = 0.025) -> dict:
+            arms=tuple(BUILTIN_ARMS), design_points: int = 41, design_step: float = 0.025,
+            local: str = "sqp") -> dict:
     """Run the RSOP tables, KTOP sweeps (without and with jerk), both design studies, the pendulum
     and the global comparison; write every output into ``out_dir`` and, if given, the results page.
-    Returns the records by experiment."""
+    Returns the records by experiment. local: the local solver of the procedure trials, the KTOP
+    sweeps and the comparison ("sqp" or "slsqp"; the design studies use the default solve)."""
     out_dir = report.prepare_out_dir(out_dir)
     kw = dict(seed=seed, jobs=jobs, backend=backend, scheduler=scheduler, progress=progress)
     built = [Arm.builtin(a) for a in arms]
-    tables = [rsop_table(a, trials=trials, **kw) for a in built]
+    tables = [rsop_table(a, trials=trials, local=local, **kw) for a in built]
     for t in tables:
         report.write_rsop_table(out_dir, t)
     sweeps = []
     for a in built:
         for j in (None, jerk):
-            sweeps.append(ktop_sweep(a, accels=STUDY_ACCELS, jerk=j, trials=trials, **kw))
+            sweeps.append(ktop_sweep(a, accels=STUDY_ACCELS, jerk=j, trials=trials, local=local, **kw))
     report.write_ktop_sweeps(out_dir, sweeps)
     rr = rr_design(points=design_points, **kw)
     report.write_rr_design(out_dir, rr)
@@ -45,7 +47,7 @@ def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int 
     report.write_sixr_design(out_dir, sixr)
     pend = pendulum_curves()
     report.write_pendulum(out_dir, pend)
-    comparisons = [compare_global(a, repeats=repeats, **kw) for a in built]
+    comparisons = [compare_global(a, repeats=repeats, local=local, **kw) for a in built]
     report.write_comparisons(out_dir, comparisons)
     records = {"rsop": tables, "ktop": sweeps, "design_rr": rr, "design_6r": sixr, "pendulum": pend,
                "global": comparisons}
@@ -53,7 +55,7 @@ def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int 
         page = Path(page)
         page.parent.mkdir(parents=True, exist_ok=True)
         settings = {"trials": trials, "seed": seed, "jobs": tables[0].jobs if tables else jobs,
-                    "backend": backend}
+                    "backend": backend, "local": local}
         atomic_write(page, report.results_page(out_dir, page, rsop=tables, sweeps=sweeps, rr=rr, sixr=sixr,
                                                pendulum=pend, comparisons=comparisons, settings=settings))
     return records

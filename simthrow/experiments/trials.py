@@ -20,7 +20,7 @@ import numpy as np
 from simthrow.optimize import _kernels
 from simthrow.flight import vacuum as ballistics
 from simthrow.optimize.problems import Objective, ThrowProblem
-from simthrow.optimize.solvers import PROCEDURES, check_procedure, run_procedure
+from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_procedure, run_procedure
 from simthrow.experiments.parallel import trial_rng
 
 SUCCESS_TOLERANCE = 0.05
@@ -47,10 +47,12 @@ def warm_up(problem: ThrowProblem) -> None:
     _kernels.reach_and_gradient(*arrays, x, ballistics.G)
 
 
-def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, trials) -> np.ndarray:
+def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, trials,
+              local: str = DEFAULT_LOCAL) -> np.ndarray:
     """Trials ``trials`` (indices) of ``procedure`` on ``problem``: outcome array (len, 6).
 
     Columns as :data:`OUTCOME_FIELDS`. Runs in a joblib worker; the numba kernels are warmed first.
+    local: the local solver ("sqp" or "slsqp").
     """
     warm_up(problem)
     throw = problem.variant(reach_constraint=False)
@@ -59,7 +61,7 @@ def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, tri
         for row, trial in enumerate(trials):
             rng = trial_rng(seed, stream, trial)
             t0 = time.perf_counter()
-            res = run_procedure(problem, procedure, rng)
+            res = run_procedure(problem, procedure, rng, local=local)
             elapsed = time.perf_counter() - t0
             dist, guess = throw.distance(np.stack([res.x, res.x_guess]))
             feasible = throw.violation(res.x)[0] <= FEASIBLE_TOL

@@ -30,12 +30,16 @@ with nx = 2n <= 14 here (release states of an n-joint arm). Each iteration
 It stops when the QP step is negligible (|d| <= xtol, the predicted change |g.d| <= ftol) or a full
 step changes F by less than ftol, in both cases with every constraint met within ctol.
 
-The problem enters through an evaluation kernel ``evaluate(x, params) -> (f, g, c, J)`` (objective
-to maximise, its gradient (nx,), constraints (m,), their Jacobian (m, nx)), passed to the generic
-loop :func:`sqp_core`; :func:`solve_vacuum` is the cached specialisation for the vacuum throw
-problems (Eq. 11/12 objective; the KTOP constraints q -+ dq(qdot) within the bounds of spec
-section 4; the Eq. 13 reach constraint). Another objective (a flight model with drag) plugs in as
-another kernel and another one-line specialisation. Status codes: 0 converged, 1 iteration limit,
+The problem enters through one evaluation kernel, :func:`evaluate_vacuum` ``(x, params) -> (f, g,
+c, J)`` (objective to maximise, its gradient (nx,), constraints (m,), their Jacobian (m, nx)), for
+the vacuum throw problems: the Eq. 11/12 objective, the KTOP constraints q -+ dq(qdot) within the
+bounds of spec section 4, the Eq. 13 reach constraint. ``params`` is built by
+:meth:`ThrowProblem.compiled_terms`, which returns None for problems the kernel does not cover (the
+local solve then falls back to SLSQP). The loop calls the kernel by name rather than taking it as an
+argument: numba cannot cache a function that receives another compiled function together with
+tuple arguments, and without the cache every process would compile the loop again (~15 s). Another
+objective (a flight model with drag) plugs in as a branch of the kernel chosen by a flag in
+``params`` (flags[0] is already the objective code), with the same (f, g, c, J) contract. Status codes: 0 converged, 1 iteration limit,
 2 line search failed, 3 QP infeasible or singular.
 """
 
@@ -321,15 +325,15 @@ def _violation(c):
     return v
 
 
-@njit
-def sqp_core(evaluate, params, x0, lower, upper, maxiter, ftol, xtol, ctol):
-    """The SQP loop (see the module docstring) with ``evaluate(x, params) -> (f, g, c, J)``.
+@njit(cache=True)
+def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol):
+    """The SQP loop (see the module docstring) on the problem :func:`evaluate_vacuum` computes.
 
     Returns (x, f, iterations, status, evaluations).
     """
     nx = x0.shape[0]
     x = np.minimum(np.maximum(x0, lower), upper)
-    f, g, c, J = evaluate(x, params)
+    f, g, c, J = evaluate_vacuum(x, params)
     m = c.shape[0]
     F = -f
     gF = -g
@@ -429,7 +433,7 @@ def sqp_core(evaluate, params, x0, lower, upper, maxiter, ftol, xtol, ctol):
         for line in range(11):
             for i in range(nx):
                 xn[i] = min(max(x[i] + alpha * d[i], lower[i]), upper[i])
-            fn, gn, cn, Jn = evaluate(xn, params)
+            fn, gn, cn, Jn = evaluate_vacuum(xn, params)
             nev += 1
             pen = 0.0
             for j in range(m):
@@ -475,12 +479,6 @@ def sqp_core(evaluate, params, x0, lower, upper, maxiter, ftol, xtol, ctol):
             status = CONVERGED
             break
     return x, f, it, status, nev
-
-
-@njit(cache=True)
-def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol):
-    """:func:`sqp_core` with the vacuum throw kernel :func:`evaluate_vacuum`."""
-    return sqp_core(evaluate_vacuum, params, x0, lower, upper, maxiter, ftol, xtol, ctol)
 
 
 @njit(cache=True)

@@ -12,7 +12,7 @@ from simthrow.errors import InfeasibleError
 from simthrow.model.limits import Limits
 from simthrow.optimize.problems import ThrowProblem
 from simthrow.optimize.solution import ThrowSolution
-from simthrow.optimize.solvers import LocalResult, check_procedure, run_procedure, solve
+from simthrow.optimize.solvers import DEFAULT_LOCAL, LocalResult, check_procedure, run_procedure, solve
 
 
 def problem_for(arm: Arm, problem: str = "rsop", accel=None, jerk=None, qdot_max=None) -> ThrowProblem:
@@ -58,20 +58,21 @@ def solution_from(arm: Arm, prob: ThrowProblem, result: LocalResult, *, procedur
 
 
 def optimize(arm: Arm, problem: str = "rsop", *, accel=None, jerk=None, qdot_max=None, seed: int = 0,
-             procedure: str | None = None, extra_guesses=()) -> ThrowSolution:
+             procedure: str | None = None, extra_guesses=(), local: str = DEFAULT_LOCAL) -> ThrowSolution:
     """Farthest throw of an arm: the RSOP (Eq. 8) or the KTOP (Eq. 16) under accel [rad/s^2] and
     optionally jerk [rad/s^3] limits.
 
     procedure None runs the seeded multi-start solve (global optimum); "opt1".."opt11" runs one trial
-    of that study procedure from the seed's guess.
+    of that study procedure from the seed's guess. local: the local solver, "sqp" (compiled) or
+    "slsqp" (scipy's, the reference).
     """
     prob = problem_for(arm, problem, accel, jerk, qdot_max)
     t0 = time.perf_counter()
     if procedure is None:
-        result = solve(prob, seed=seed, extra_guesses=extra_guesses)
+        result = solve(prob, seed=seed, extra_guesses=extra_guesses, local=local)
         name = "multistart"
     else:
         name = check_procedure(procedure)
-        result = run_procedure(prob, name, np.random.default_rng(seed))
+        result = run_procedure(prob, name, np.random.default_rng(seed), local=local)
     return solution_from(arm, prob, result, procedure=name, seed=seed, solve_time=time.perf_counter() - t0,
                          require_valid=procedure is None)
