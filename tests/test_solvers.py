@@ -178,3 +178,96 @@ def test_rrr_and_6r_rsop_match_differential_evolution(arms, rsop, name):
                                  updating="deferred")
     assert -res.fun <= rsop[name].distance * (1 + 1e-9)
     assert -res.fun == pytest.approx(rsop[name].distance, rel=1e-4)
+
+
+# --- the global KTOP solve: one optimum for every seed ------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ARMS)
+@pytest.mark.parametrize("jerk", [None, 10.0])
+def test_default_ktop_solve_is_the_same_optimum_for_every_seed(arms, name, jerk):
+    """Every acceleration of the study's sweep, seeds 0-9: the same distance to 1e-6 (before the
+    KTOP's second population, seed 0 ended 0.13 % short on the 6R at 0.5 rad/s^2, seed 8 12 % on
+    the RR). The 6R's optima at low limits differ by as little as 1e-5, so this also needs the
+    local solves to converge tightly."""
+    for accel in SWEEP:
+        prob = problem_for(arms[name], "ktop", accel=accel, jerk=jerk)
+        values = np.array([prob.distance(solve(prob, seed=s).x)[0] for s in range(10)])
+        assert prob.violation(np.array([solve(prob, seed=0).x]))[0] <= 1e-9
+        np.testing.assert_allclose(values, values.max(), rtol=1e-6, err_msg=f"{name} accel {accel} jerk {jerk}")
+
+
+# --- the compiled SQP against SLSQP ---------------------------------------------------------------
+def kkt_multiplier_residual(prob, x, tol=1e-7):
+    """First-order optimality of max f s.t. c(x) >= 0 and the bounds at x: the least-squares fit of
+    -grad f by the gradients of the active constraints and bounds with non-negative multipliers
+    (scipy's NNLS); returns the residual relative to |grad f| (0 at a KKT point)."""
+    from scipy.optimize import nnls
+
+    _, g = prob.value_and_gradient_one(x)
+    c, Jc = prob.constraints(x)
+    cols = [Jc[j] for j in range(len(c)) if c[j] <= tol]
+    eye = np.eye(x.size)
+    cols += [eye[i] for i in range(x.size) if x[i] <= prob.lower[i] + tol]
+    cols += [-eye[i] for i in range(x.size) if x[i] >= prob.upper[i] - tol]
+    if not cols:
+        return float(np.linalg.norm(g) / max(1.0, np.linalg.norm(g)))
+    _, res = nnls(np.array(cols).T, -g)
+    return float(res / max(1.0, np.linalg.norm(g)))
+
+
+def random_problem(arms, rng):
+    """A study arm with random speed limits and, for a KTOP, random acceleration and jerk limits."""
+    name = ARMS[rng.integers(len(ARMS))]
+    arm = arms[name]
+    qdot = arm.limits.qdot_max * rng.uniform(0.3, 1.0, arm.chain.n)
+    if rng.uniform() < 0.3:
+        return name, problem_for(arm, "rsop", qdot_max=qdot)
+    accel = rng.uniform(0.3, 6.0, arm.chain.n)
+    jerk = rng.uniform(2.0, 40.0, arm.chain.n) if rng.uniform() < 0.5 else None
+    return name, problem_for(arm, "ktop", accel=accel, jerk=jerk, qdot_max=qdot)
+
+
+def test_sqp_and_slsqp_find_the_same_optimum_on_random_problems(arms):
+    """Random limits on the study arms: the multi-start solve with each local solver reaches the
+    same distance, and the compiled solver's result is feasible and a KKT point."""
+    rng = np.random.default_rng(2026)
+    for _ in range(6):
+        name, prob = random_problem(arms, rng)
+        a = solve(prob, seed=1, local="sqp")
+        b = solve(prob, seed=1, local="slsqp")
+        assert a.f == pytest.approx(b.f, rel=1e-6), (name, prob.kind)
+        assert prob.violation(a.x)[0] <= 1e-9
+        assert kkt_multiplier_residual(prob.variant(objective="eq12"), a.x) < 1e-5, (name, prob.kind)
+
+
+@pytest.mark.parametrize("procedure", ["opt2", "opt4", "opt9"])
+def test_sqp_local_solves_end_at_kkt_points(arms, procedure):
+    """From the procedures' guesses on the RSOP and a jerk-limited KTOP: every compiled local solve
+    that reports convergence ends feasible at a KKT point of its problem (Eq. 13 included for
+    Opt4), and most do. (From a guess below the landing plane an Eq. 13 solve can stall, as
+    SLSQP's also do: on 40 such guesses both stop early in 5 to 12 %.)"""
+    from simthrow.optimize.solvers import initial_guess, procedure_problem, solve_local
+
+    for prob in (problem_for(arms["6r"], "rsop"), problem_for(arms["rrr"], "ktop", accel=1.0, jerk=20.0)):
+        posed = procedure_problem(prob, procedure)
+        rng = np.random.default_rng(7)
+        converged = 0
+        for _ in range(10):
+            g = initial_guess(posed, procedure, rng)
+            r = solve_local(posed, g, local="sqp")
+            if posed.violation(np.clip(g, posed.lower, posed.upper))[0] == 0:
+                assert r.f >= r.f_guess - 1e-9  # from a feasible guess it never ends worse
+            if r.converged:
+                converged += 1
+                assert posed.violation(r.x)[0] <= 1e-9
+                assert kkt_multiplier_residual(posed, r.x) < 1e-5
+        assert converged >= 8
+
+
+def test_check_local_names():
+    from simthrow.errors import InputError
+    from simthrow.optimize.solvers import check_local
+
+    assert check_local("SLSQP") == "slsqp" and check_local("sqp") == "sqp"
+    with pytest.raises(InputError, match="sqp, slsqp"):
+        check_local("ipopt")
