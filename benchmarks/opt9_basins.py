@@ -3,7 +3,7 @@
     python benchmarks/opt9_basins.py [--trials N] [--seed S] [--json]
 
 For N Opt9 guesses (best of 100 random states, ranked by Eq. 12) this runs, from the same guess:
-SLSQP (simthrow's local solve), scipy's L-BFGS-B and TNC (other bounded local methods), and a
+SLSQP and the compiled SQP (simthrow's two local solvers), scipy's L-BFGS-B and TNC (other bounded local methods), and a
 projected gradient ascent with small steps (a discretised gradient flow, which stays in the basin
 of attraction of the guess). If every method ends at an inferior local optimum for the same share
 of guesses, the misses are a property of the guesses' basins, not of the local solver.
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
@@ -50,7 +51,8 @@ def main(argv=None) -> int:
         f, g = prob.value_and_gradient_one(x)
         return -f, -g
 
-    finals = {"slsqp": np.array([solve_local(prob, x).f for x in tqdm(X, desc="slsqp", leave=False, file=sys.stderr)])}
+    finals = {loc: np.array([solve_local(prob, x, local=loc).f for x in tqdm(X, desc=loc, leave=False, file=sys.stderr)])
+              for loc in ("slsqp", "sqp")}
     for method in ("L-BFGS-B", "TNC"):
         finals[method.lower()] = np.array([-minimize(neg, x, jac=True, method=method, bounds=bounds).fun
                                            for x in tqdm(X, desc=method, leave=False, file=sys.stderr)])
@@ -60,7 +62,7 @@ def main(argv=None) -> int:
         rows.append({"method": name, "success_pct": float(100 * np.mean(f >= 0.95 * best)),
                      "optima": sorted({round(float(v), 3) for v in f if v < 0.95 * best})})
     same = float(100 * np.mean((finals["slsqp"] >= 0.95 * best) == (finals["gradient_flow"] >= 0.95 * best)))
-    result = {"arm": args.arm, "trials": args.trials, "best": best, "rows": rows,
+    result = {"arm": args.arm, "trials": args.trials, "best": best, "rows": rows, "loadavg": os.getloadavg(),
               "slsqp_and_gradient_flow_agree_pct": same}
     if args.json:
         print(json.dumps(result, indent=2))
