@@ -45,7 +45,7 @@ def kinematic_throw(arm: Arm, q_release, qdot_release, accel: float = 10.0, dt: 
     """(times (T,), qpos (T, nq), release_time, landing (x, y)) of a throw of ``arm``'s model: arm
     on its trajectory, ball on the site until release, then on the parabola down to z = 0."""
     model = arm.model
-    limits = Limits(q_min=arm.limits.q_min, q_max=arm.limits.q_max, qdot_max=arm.limits.qdot_max,
+    limits = Limits(q_min=arm.limits.q_min, q_max=arm.limits.q_max, velocity=arm.limits.velocity,
                     accel=np.full(arm.n, accel), jerk=None)
     traj = plan_throw(q_release, qdot_release, limits)
     data = mujoco.MjData(model)

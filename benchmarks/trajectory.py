@@ -32,7 +32,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     n = 6
-    lim = Limits(q_min=np.full(n, -2.618), q_max=np.full(n, 2.618), qdot_max=math.pi, accel=10.0, jerk=100.0)
+    lim = Limits(q_min=np.full(n, -2.618), q_max=np.full(n, 2.618), velocity=math.pi, accel=10.0, jerk=100.0)
     q = np.zeros(n)
     qd = math.pi * np.array([1, -1, 0.5, 0.3, -0.7, 1])
     tr = plan_throw(q, qd, lim)

@@ -1,4 +1,4 @@
-"""Speed of one validation (simthrow.pipeline.validate.validate): KTOP optimisation, Ruckig trajectory and limit
+"""Speed of one validation (simthrow.pipeline.throw.validate): KTOP optimisation, Ruckig trajectory and limit
 check, MuJoCo rollout, per arm and limit set, with the landing error each run achieves.
 
 Each configuration is run ``--repeat`` times after one warm-up run (numba compilation and first
@@ -20,7 +20,7 @@ import time
 import mujoco
 
 from simthrow.model.arm import Arm
-from simthrow.pipeline.validate import validate
+from simthrow.pipeline.throw import validate
 
 LIMIT_SETS = ((10.0, 100.0), (1.0, 20.0))
 """(acceleration [rad/s^2], jerk [rad/s^3]) on every joint: the CLI defaults and the slow set."""

@@ -17,3 +17,24 @@ _os.environ.setdefault("MUJOCO_GL", "egl")
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __version__ = "0.1.0"
+
+from simthrow.errors import (InfeasibleError, InputError, LimitError, ModelError, RenderError,  # noqa: E402
+                             SimthrowError, SimulationError)
+from simthrow.flight import VACUUM, FlightModel, VacuumFlight  # noqa: E402
+from simthrow.model.arm import Arm  # noqa: E402
+from simthrow.model.limits import LimitOverrides, Limits, displacement, resolve_limits  # noqa: E402
+from simthrow.optimize.problems import Objective, ProblemKind, ThrowProblem  # noqa: E402
+from simthrow.optimize.solution import ThrowSolution  # noqa: E402
+from simthrow.optimize.solve import optimize, problem_for  # noqa: E402
+from simthrow.pipeline import (ThrowConfig, ThrowPlan, ValidationReport, Verdict, VideoOptions, plan,  # noqa: E402
+                               run, validate)
+from simthrow.simulate.rollout import Gains, Rollout, simulate  # noqa: E402
+from simthrow.trajectory.throw import ThrowTrajectory, plan_throw  # noqa: E402
+
+__all__ = [
+    "Arm", "FlightModel", "Gains", "InfeasibleError", "InputError", "LimitError", "LimitOverrides", "Limits",
+    "ModelError", "Objective", "ProblemKind", "RenderError", "Rollout", "SimthrowError", "SimulationError",
+    "ThrowConfig", "ThrowPlan", "ThrowProblem", "ThrowSolution", "ThrowTrajectory", "VACUUM", "VacuumFlight",
+    "ValidationReport", "Verdict", "VideoOptions", "__version__", "displacement", "optimize", "plan",
+    "plan_throw", "problem_for", "resolve_limits", "run", "simulate", "validate",
+]

@@ -9,7 +9,9 @@ import pytest
 from simthrow.model.arm import Arm
 from simthrow.simulate.dynamics import InverseDynamics, torque_limits, trajectory_torques
 from simthrow.errors import LimitError
-from simthrow.pipeline.torque_feasible import farthest_torque_feasible, ktop_trajectory
+from simthrow.pipeline.torque_feasible import farthest_torque_feasible
+from simthrow.model.limits import resolve_limits
+from simthrow.trajectory.throw import plan_throw
 from simthrow.optimize.solve import optimize
 
 
@@ -76,7 +78,7 @@ def test_motor_work_equals_the_change_of_mechanical_energy(name, jerk):
     the study arms): power is checked against a computation that never forms a torque."""
     arm = Arm.builtin(name)
     sol = optimize(arm, "ktop", accel=5.0, jerk=jerk)
-    traj = ktop_trajectory(arm, sol)
+    traj = plan_throw(sol.q, sol.qdot, sol.limits)
     inv = InverseDynamics.for_arm(arm)
     held, bare = inv.models[1], inv.models[0]
     ball = mujoco.mj_name2id(held, mujoco.mjtObj.mjOBJ_BODY, "ball")
@@ -102,7 +104,7 @@ def test_motor_work_equals_the_change_of_mechanical_energy(name, jerk):
 
 def test_ur5e_needs_a_gentler_throw_to_respect_its_motors():
     arm = Arm.builtin("ur5e")
-    res = farthest_torque_feasible(arm)
+    res = farthest_torque_feasible(arm, resolve_limits(arm.limits, purpose="trajectory"))
     first_scale, first_ratio, _ = res.tried[0]
     assert first_scale == 1.0 and first_ratio > 1.0  # the manufacturer's limits ask too much torque
     assert res.scale < 1.0 and res.torques.within_limits
@@ -114,4 +116,5 @@ def test_ur5e_needs_a_gentler_throw_to_respect_its_motors():
 
 def test_torque_feasible_search_needs_torque_limits():
     with pytest.raises(LimitError, match="no actuator force ranges"):
-        farthest_torque_feasible(Arm.builtin("rr"), accel=10)
+        arm = Arm.builtin("rr")
+        farthest_torque_feasible(arm, resolve_limits(arm.limits, purpose="trajectory"))

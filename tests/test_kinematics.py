@@ -33,7 +33,7 @@ def mujoco_reference(model, chain, q, qdot):
 def test_kinematics_match_mujoco_on_random_poses(arms, name, rng):
     arm = arms[name]
     q = rng.uniform(arm.limits.q_min, arm.limits.q_max, (50, arm.n))
-    qdot = rng.uniform(-arm.limits.qdot_max, arm.limits.qdot_max, (50, arm.n))
+    qdot = rng.uniform(-arm.limits.velocity, arm.limits.velocity, (50, arm.n))
     st = arm.chain.state(q, qdot)
     p, v = arm.chain.release(q, qdot)
     for i in range(len(q)):

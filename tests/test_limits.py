@@ -46,18 +46,18 @@ def test_derivative_and_inverse(jerk):
 
 
 def test_limits_reject_bad_values():
-    ok = dict(q_min=[-1, -1], q_max=[1, 1], qdot_max=3.0)
+    ok = dict(q_min=[-1, -1], q_max=[1, 1], velocity=3.0)
     Limits(**ok, accel=[1, 2], jerk=5)
     with pytest.raises(LimitError, match="positive"):
         Limits(**ok, accel=0.0)
     with pytest.raises(LimitError, match="positive"):
-        Limits(**{**ok, "qdot_max": -1})
+        Limits(**{**ok, "velocity": -1})
     with pytest.raises(LimitError, match="1 or 2 values"):
         Limits(**ok, accel=[1, 2, 3])
     with pytest.raises(LimitError, match="numeric"):
         Limits(**ok, accel="fast")
     with pytest.raises(LimitError, match="q_min < q_max"):
-        Limits(q_min=[1, -1], q_max=[-1, 1], qdot_max=1)
+        Limits(q_min=[1, -1], q_max=[-1, 1], velocity=1)
     with pytest.raises(LimitError, match="needs an acceleration"):
         Limits(**ok, jerk=5)
     with pytest.raises(LimitError, match="finite"):

@@ -48,7 +48,7 @@ def test_limits_follow_the_spec(arms):
         lim = arms[name].limits
         np.testing.assert_allclose(lim.q_max, np.array(degs) * DEG, rtol=1e-15)
         np.testing.assert_allclose(lim.q_min, -np.array(degs) * DEG, rtol=1e-15)
-        np.testing.assert_allclose(lim.qdot_max, math.pi, rtol=1e-15)
+        np.testing.assert_allclose(lim.velocity, math.pi, rtol=1e-15)
         assert lim.accel is None and lim.jerk is None
 
 

@@ -53,7 +53,7 @@ def test_ktop_random_guesses_are_feasible_and_fill_the_bounds(arms, jerk, rng):
     X = prob.random_states(rng, 2000)
     assert np.all(prob.violation(X) <= 1e-12)
     q, qdot = prob.split(X)
-    assert np.all(np.abs(qdot) <= arm.limits.qdot_max)
+    assert np.all(np.abs(qdot) <= arm.limits.velocity)
     assert q.min(axis=0) == pytest.approx(arm.limits.q_min, abs=0.05)
     assert q.max(axis=0) == pytest.approx(arm.limits.q_max, abs=0.05)
 

@@ -472,13 +472,13 @@ def test_validate_renders_the_simulated_throw(tmp_path, capsys):
 
 def test_validate_rejects_a_bad_video_path_before_simulating(tmp_path, capsys, monkeypatch):
     from simthrow.cli import main
-    import simthrow.pipeline.validate
+    import simthrow.pipeline.throw
 
     def no_simulation(*args, **kwargs):
         raise AssertionError("simulated before checking the video path")
 
-    monkeypatch.setattr(simthrow.pipeline.validate, "simulate", no_simulation)
-    monkeypatch.setattr(simthrow.pipeline.validate, "optimize", no_simulation)
+    monkeypatch.setattr(simthrow.pipeline.throw, "simulate", no_simulation)
+    monkeypatch.setattr(simthrow.pipeline.throw, "optimize", no_simulation)
     assert main(["validate", "--arm", "rr", "--video", str(tmp_path / "missing" / "x.mp4")]) == 2
     assert main(["validate", "--arm", "rr", "--video", str(tmp_path / "x.avi")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -25,7 +25,7 @@ def throws(arms):
     for name in ("rr", "rrr"):
         arm = arms[name]
         sol = optimize(arm, "ktop", accel=ACCEL, jerk=JERK, seed=0)
-        traj = plan_throw(sol.q, sol.qdot, sol.limits())
+        traj = plan_throw(sol.q, sol.qdot, sol.limits)
         out[name] = (arm, sol, traj, simulate(arm, traj))
     return out
 
@@ -168,7 +168,7 @@ def rrr_random_release(rng, arm, lim):
     while True:
         q = rng.uniform(lim.q_min, lim.q_max)
         room = np.minimum(q - lim.q_min, lim.q_max - q)
-        vmax = np.minimum(lim.qdot_max, max_speed_for_displacement(room, lim.accel, lim.jerk))
+        vmax = np.minimum(lim.velocity, max_speed_for_displacement(room, lim.accel, lim.jerk))
         qdot = rng.uniform(-vmax, vmax)
         p, v = arm.chain.release(q, qdot)
         if ballistics.reach_discriminant(p[0], v[0]) > 0.5 and np.max(np.abs(qdot)) > 0.5:
@@ -178,7 +178,7 @@ def rrr_random_release(rng, arm, lim):
 def test_random_release_states_land_where_the_ballistics_says(arms):
     arm = arms["rrr"]
     base = arm.limits
-    lim = Limits(q_min=base.q_min, q_max=base.q_max, qdot_max=base.qdot_max, accel=ACCEL, jerk=JERK)
+    lim = Limits(q_min=base.q_min, q_max=base.q_max, velocity=base.velocity, accel=ACCEL, jerk=JERK)
     rng = np.random.default_rng(7)
     for _ in range(6):
         q, qdot = rrr_random_release(rng, arm, lim)

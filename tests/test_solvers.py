@@ -71,7 +71,7 @@ def test_ktop_sweep_is_bounded_by_rsop_monotone_and_feasible(arms, rsop, name, j
         prob = problem_for(arm, "ktop", accel=accel, jerk=jerk)
         x = np.concatenate([sol.q, sol.qdot])
         assert prob.violation(x)[0] <= 1e-9
-        assert np.all(np.abs(sol.qdot) <= arm.limits.qdot_max + 1e-12)
+        assert np.all(np.abs(sol.qdot) <= arm.limits.velocity + 1e-12)
         dq = np.array(sol.displacement)
         assert np.all(np.array(sol.q) - dq >= arm.limits.q_min - 1e-9)
         assert np.all(np.array(sol.q) + dq <= arm.limits.q_max + 1e-9)

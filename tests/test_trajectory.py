@@ -16,7 +16,7 @@ Q_RANGE = math.radians(150.0)
 
 
 def arm_limits(n, accel, jerk):
-    return Limits(q_min=np.full(n, -Q_RANGE), q_max=np.full(n, Q_RANGE), qdot_max=np.full(n, PI),
+    return Limits(q_min=np.full(n, -Q_RANGE), q_max=np.full(n, Q_RANGE), velocity=np.full(n, PI),
                   accel=accel, jerk=jerk)
 
 
@@ -59,7 +59,7 @@ def random_ktop_state(rng, lim, on_bound=False):
     Some joints get exactly qdot_max, some zero speed, and with on_bound the start pose on the bound."""
     n = lim.n
     room = (lim.q_max - lim.q_min) / 2.0
-    vcap = np.minimum(lim.qdot_max, max_speed_for_displacement(room, lim.accel, lim.jerk))
+    vcap = np.minimum(lim.velocity, max_speed_for_displacement(room, lim.accel, lim.jerk))
     speed = rng.uniform(0.0, 1.0, n) * vcap
     speed[rng.uniform(size=n) < 0.2] = 0.0
     at_cap = rng.uniform(size=n) < 0.2
@@ -162,7 +162,7 @@ def test_all_joints_arrive_together_time_optimally(throw6):
 @pytest.mark.parametrize("v", [PI, -PI, 0.5, -0.02, 1.0, 1e-6])
 @pytest.mark.parametrize("a", [10.0, 1.0, 0.5])
 def test_start_pose_and_duration_closed_form(v, a, jerk):
-    lim = Limits(q_min=[-50.0], q_max=[50.0], qdot_max=[PI], accel=[a], jerk=None if jerk is None else [jerk])
+    lim = Limits(q_min=[-50.0], q_max=[50.0], velocity=[PI], accel=[a], jerk=None if jerk is None else [jerk])
     tr = plan_throw([0.3], [v], lim)
     dq = displacement(abs(v), a, jerk)
     assert tr.q_release[0] - tr.q_start[0] == pytest.approx(math.copysign(dq, v), abs=1e-12)
@@ -179,7 +179,7 @@ def test_start_pose_and_duration_closed_form(v, a, jerk):
 
 
 def test_acceleration_is_required():
-    lim = Limits(q_min=[-1.0], q_max=[1.0], qdot_max=[PI])
+    lim = Limits(q_min=[-1.0], q_max=[1.0], velocity=[PI])
     with pytest.raises(LimitError, match="acceleration"):
         plan_throw([0.0], [1.0], lim)
 
@@ -238,7 +238,7 @@ def test_check_is_exact_not_grid_dependent():
     lim = arm_limits(6, rng.uniform(0.5, 10, 6), rng.uniform(5, 200, 6))
     q, qd = random_ktop_state(rng, lim)
     tr = plan_throw(q, qd, lim)
-    tight = lim.with_(qdot_max=np.abs(qd) * 0.9 + 0.01, accel=lim.accel * 0.7, jerk=lim.jerk * 0.8)
+    tight = lim.with_(velocity=np.abs(qd) * 0.9 + 0.01, accel=lim.accel * 0.7, jerk=lim.jerk * 0.8)
     coarse = tr.check(tight, dt=10.0)
     fine = tr.check(tight, dt=1e-5)
     for key in ("position", "velocity", "acceleration", "jerk"):
@@ -270,7 +270,7 @@ def test_release_on_bound_clips_rounding():
     for _ in range(300):
         a, j, v = rng.uniform(0.5, 10), rng.uniform(5, 200), rng.uniform(0.01, PI)
         q_min = rng.uniform(-3, -1)
-        lim = Limits(q_min=[q_min], q_max=[q_min + 30.0], qdot_max=[PI], accel=[a], jerk=[j])
+        lim = Limits(q_min=[q_min], q_max=[q_min + 30.0], velocity=[PI], accel=[a], jerk=[j])
         q_r = q_min + float(displacement(v, a, j))
         tr = plan_throw([q_r], [v], lim)
         assert tr.q_start[0] >= q_min

@@ -13,7 +13,7 @@ from simthrow.errors import InfeasibleError, ModelError
 from simthrow.optimize.solve import optimize
 from simthrow.model.scene import add_ball
 from simthrow.simulate.rollout import simulate
-from simthrow.pipeline.validate import validate
+from simthrow.pipeline.throw import validate
 
 LIMIT_SETS = {"default": (10.0, 100.0), "slow": (1.0, 20.0)}
 FIDELITY = 2e-4  # [m] what the shipped arms achieve with margin; the requirement is 5 mm
@@ -168,8 +168,8 @@ def test_cli_rejects_bad_limits(capsys):
 
 
 def test_cli_timestep_and_integrator_options_reach_the_simulation(capsys):
-    def run(*extra):
-        assert main(["validate", "--arm", "rr", "--json", *extra]) == 0
+    def run(*extra, code=0):
+        assert main(["validate", "--arm", "rr", "--json", *extra]) == code
         return json.loads(capsys.readouterr().out)
 
     base = run()
@@ -178,9 +178,13 @@ def test_cli_timestep_and_integrator_options_reach_the_simulation(capsys):
     assert abs(half["simulated"]["steps"] - 2 * base["simulated"]["steps"]) <= 2
     assert np.linalg.norm(np.subtract(half["simulated"]["landing"], base["simulated"]["landing"])) < 1e-3
     # RK4 integrates the free flight exactly; semi-implicit Euler drifts by about g t h / 2 in height.
-    euler = run("--integrator", "euler")
+    # That is more than the 1 mm tolerance: the verdict fails and the exit code says so.
+    euler = run("--integrator", "euler", code=1)
     assert base["decomposition"]["flight"]["landing_shift_norm"] < 1e-9
     assert euler["decomposition"]["flight"]["landing_shift_norm"] > 1e-3
+    assert base["passed"] and not euler["passed"]
+    failed = [c["name"] for c in euler["verdict"]["checks"] if not c["passed"]]
+    assert failed == ["landing_error"] and euler["landing_error"] > euler["tolerance"]
 
 
 def test_a_solution_that_never_lands_is_refused_before_planning():

@@ -7,6 +7,7 @@ import math
 import sys
 
 from simthrow.model.arm import BUILTIN_ARMS, Arm, mjcf_dir
+from simthrow.model.limits import LimitOverrides
 
 
 class CliError(Exception):
@@ -36,6 +37,13 @@ def positive_limits(text: str):
             raise argparse.ArgumentTypeError(f"must be finite and positive, got {p.strip()}")
         values.append(x)
     return values[0] if len(values) == 1 else values
+
+
+def jerk_limits(text: str):
+    """The --jerk option: like :func:`positive_limits`, or ``none`` for no jerk limit."""
+    if str(text).strip().lower() == "none":
+        return False
+    return positive_limits(text)
 
 
 def int_at_least(minimum: int):
@@ -80,6 +88,23 @@ def add_arm_options(parser: argparse.ArgumentParser) -> None:
                        help="joint speed limit override [rad/s]: one value or a comma-separated list")
     parser.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+
+
+def add_limit_options(parser: argparse.ArgumentParser, *, accel_default: str, jerk_default: str) -> None:
+    """--accel and --jerk (--velocity comes with the arm options). The defaults named in the help are
+    those of :func:`simthrow.model.limits.resolve_limits`."""
+    group = parser.add_argument_group("limits")
+    group.add_argument("--accel", type=positive_limits, metavar="A",
+                       help=f"acceleration limit [rad/s^2]: one value or a comma-separated list per joint "
+                       f"(default: {accel_default})")
+    group.add_argument("--jerk", type=jerk_limits, metavar="J",
+                       help=f"jerk limit [rad/s^3]: one value, a list, or 'none' for an acceleration-limited "
+                       f"throw (default: {jerk_default})")
+
+
+def limits_from_args(args) -> LimitOverrides:
+    """The limit overrides of the parsed options (checked by the library)."""
+    return LimitOverrides(velocity=args.velocity, accel=getattr(args, "accel", None), jerk=getattr(args, "jerk", None))
 
 
 def arm_from_args(args) -> Arm:

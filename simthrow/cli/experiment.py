@@ -137,7 +137,7 @@ def add_parser(sub) -> None:
 
 def _arm_problem(args):
     arm = arm_from_args(args)
-    return arm, problem_for(arm, "rsop", qdot_max=args.velocity)
+    return arm, problem_for(arm, "rsop", velocity=args.velocity)
 
 
 def _emit(args, record, table_markdown: str, written) -> int:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from simthrow.optimize.solve import optimize
-from simthrow.cli.common import add_arm_options, arm_from_args, positive_limits, solution_summary
+from simthrow.cli.common import add_arm_options, add_limit_options, arm_from_args, limits_from_args, solution_summary
 from simthrow.cli.rsop import procedure_name
 
 
@@ -13,11 +13,8 @@ def add_parser(sub) -> None:
                        "throw the arm can reach from rest and stop from, within its position, speed, "
                        "acceleration and optionally jerk limits.")
     add_arm_options(p)
-    p.add_argument("--accel", type=positive_limits, metavar="A",
-                   help="acceleration limit [rad/s^2]: one value or a comma-separated list per joint "
-                   "(required unless the model's limit file gives one)")
-    p.add_argument("--jerk", type=positive_limits, metavar="J",
-                   help="jerk limit [rad/s^3], one value or a list (default: acceleration limit only)")
+    add_limit_options(p, accel_default="the model's limit file; required without one",
+                      jerk_default="the model's limit file, else none: acceleration limit only")
     p.add_argument("--procedure", type=procedure_name, metavar="OPT",
                    help="run one trial of a study procedure (opt1..opt11) instead of the multi-start solve")
     p.set_defaults(run=run)
@@ -25,7 +22,6 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     arm = arm_from_args(args)
-    sol = optimize(arm, "ktop", accel=args.accel, jerk=args.jerk, qdot_max=args.velocity, seed=args.seed,
-                   procedure=args.procedure)
+    sol = optimize(arm, "ktop", limits=limits_from_args(args), seed=args.seed, procedure=args.procedure)
     print(sol.to_json() if args.json else solution_summary(sol))
     return 0

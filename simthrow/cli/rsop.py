@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from simthrow.optimize.solve import optimize
-from simthrow.cli.common import add_arm_options, arm_from_args, solution_summary
+from simthrow.cli.common import add_arm_options, arm_from_args, limits_from_args, solution_summary
 from simthrow.optimize.solvers import PROCEDURES, check_procedure
 
 
@@ -30,6 +30,6 @@ def procedure_name(text: str) -> str:
 
 def run(args) -> int:
     arm = arm_from_args(args)
-    sol = optimize(arm, "rsop", qdot_max=args.velocity, seed=args.seed, procedure=args.procedure)
+    sol = optimize(arm, "rsop", limits=limits_from_args(args), seed=args.seed, procedure=args.procedure)
     print(sol.to_json() if args.json else solution_summary(sol))
     return 0

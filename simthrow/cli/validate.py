@@ -3,77 +3,50 @@ the simulated landing with the analytic one."""
 
 from __future__ import annotations
 
-import dataclasses
-import time
-
 from simthrow.io import to_json
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.pipeline import DEFAULT_TOLERANCE, ThrowConfig, ValidationReport, run
 from simthrow.simulate.rollout import INTEGRATORS
-from simthrow.pipeline.validate import DEFAULT_ACCEL, DEFAULT_JERK, ValidationReport, trajectory_limits, validate
-from simthrow.cli.common import add_arm_options, arm_from_args, fmt_vec, positive_limits, positive_number
-from simthrow.render.overlay import summary_lines
-from simthrow.render.video import render_throw
-from simthrow.pipeline.torque_feasible import farthest_torque_feasible
-from simthrow.cli.video import add_video_options, video_kwargs, video_path
+from simthrow.cli.common import add_arm_options, add_limit_options, arm_from_args, fmt_vec, limits_from_args, positive_number
+from simthrow.cli.video import add_video_options, video_options
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("validate", help="simulate the farthest KTOP throw in MuJoCo and compare the landing with Dc",
                        description="Optimise the KTOP release state, build the Ruckig trajectory through it "
                        "(checked against every limit), execute it in MuJoCo with the ball in the weld until "
-                       "the release, and report where the ball lands against the analytic landing point.")
+                       "the release, and report where the ball lands against the predicted landing point. "
+                       "Exit code 0: the landing is within the tolerance and the trajectory within its limits; "
+                       "1: it is not; 2: bad input.")
     add_arm_options(p)
+    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
+                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
     add_video_options(p)
-    p.add_argument("--accel", type=positive_limits, metavar="A",
-                   help=f"acceleration limit [rad/s^2]: one value or a comma-separated list per joint "
-                   f"(default: the model's limit file, else {DEFAULT_ACCEL:g})")
-    p.add_argument("--jerk", type=positive_limits, metavar="J",
-                   help=f"jerk limit [rad/s^3]: one value or a list (default: the model's limit file, "
-                   f"else {DEFAULT_JERK:g})")
     p.add_argument("--torque-feasible", action="store_true",
                    help="scale the acceleration and jerk limits down until the whole trajectory needs no "
                    "more torque than the actuators' force ranges allow, then validate that throw")
+    p.add_argument("--tolerance", type=positive_number, default=DEFAULT_TOLERANCE * 1e3, metavar="MM",
+                   help=f"largest landing error that passes [mm] (default {DEFAULT_TOLERANCE * 1e3:g})")
     sim = p.add_argument_group("simulation")
     sim.add_argument("--timestep", type=positive_number, metavar="DT",
                      help="simulate with this timestep [s] instead of the model's")
     sim.add_argument("--integrator", choices=sorted(INTEGRATORS), type=str.lower,
                      help="simulate with this integrator instead of the model's (free flight is exact with rk4)")
-    p.set_defaults(run=run)
+    p.set_defaults(run=main)
 
 
-def run(args) -> int:
+def config_from_args(args) -> ThrowConfig:
+    """The ThrowConfig of validate's options (every value checked by the library)."""
+    return ThrowConfig(limits=limits_from_args(args), seed=args.seed, timestep=args.timestep,
+                       integrator=args.integrator, torque_feasible=args.torque_feasible,
+                       tolerance=args.tolerance * 1e-3, video=video_options(args))
+
+
+def main(args) -> int:
     arm = arm_from_args(args)
-    video = video_path(args, arm.model)  # a bad path fails now, before any simulation
-    solution, scale = None, None
-    if args.torque_feasible:
-        accel, jerk = trajectory_limits(arm, args.accel, args.jerk)
-        t0 = time.perf_counter()
-        found = farthest_torque_feasible(arm, accel=accel, jerk=jerk, qdot_max=args.velocity, seed=args.seed)
-        solution, scale = found.solution, found.scale
-        search_time = time.perf_counter() - t0
-    report = validate(arm, accel=args.accel, jerk=args.jerk, seed=args.seed, qdot_max=args.velocity,
-                      solution=solution, timestep=args.timestep, integrator=args.integrator)
-    if scale is not None:
-        report = dataclasses.replace(report, torque_scale=scale,
-                                     timings={"torque search": search_time, **report.timings})
-    info = None
-    if video is not None:
-        r = report.rollout
-        last = min(len(r.times), r.landing_index + 2)
-        info = render_throw(r.model, r.times[:last], r.qpos[:last], video, release_time=r.release_time,
-                     planned_landing=report.planned.landing, simulated_landing=report.landing,
-                     overlay=summary_lines(report.arm, report.planned.landing, report.landing),
-                     **video_kwargs(args))
-    if args.json:
-        out = report.to_dict()
-        if info is not None:
-            out["video"] = info.to_dict()
-        print(to_json(out))
-    else:
-        print(summary(report))
-        if info is not None:
-            print(f"  video               {info.path} ({info.frames} frames {info.width}x{info.height} at "
-                  f"{info.fps:g} frame/s, rendered in {info.render_seconds:.1f} s)")
-    return 0
+    report = run(arm, config_from_args(args))
+    print(to_json(report.to_dict()) if args.json else summary(report))
+    return 0 if report.passed else 1
 
 
 def summary(report: ValidationReport) -> str:
@@ -100,6 +73,14 @@ def summary(report: ValidationReport) -> str:
         _torque_line(report),
         "  time                " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in report.timings.items()),
     ]
+    if report.video is not None:
+        info = report.video
+        lines.append(f"  video               {info.path} ({info.frames} frames {info.width}x{info.height} at "
+                     f"{info.fps:g} frame/s, rendered in {info.render_seconds:.1f} s)")
+    failed = report.verdict.failed()
+    lines.append("  verdict             " + ("PASSED" if not failed else "FAILED: " + "; ".join(
+        f"{c.name} {c.value:.4g} {c.unit} (bound {c.bound:g})" for c in failed))
+        + f" (landing error bound {report.tolerance * 1e3:g} mm)")
     return "\n".join(lines)
 
 

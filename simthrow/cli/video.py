@@ -60,3 +60,14 @@ def video_kwargs(args) -> dict:
     camera)."""
     width, height = args.size
     return {"fps": args.fps, "width": width, "height": height, "slowmo": args.slowmo, "camera": args.camera}
+
+
+def video_options(args):
+    """The :class:`simthrow.pipeline.config.VideoOptions` of the parsed options, or None without --video."""
+    if not getattr(args, "video", None):
+        return None
+    from simthrow.pipeline.config import VideoOptions
+
+    width, height = args.size
+    return VideoOptions(path=args.video, fps=args.fps, width=width, height=height, slowmo=args.slowmo,
+                        camera=args.camera)

@@ -130,7 +130,7 @@ def rr_workspace(l1, total: float = 1.0):
 def ktop_distance(arm: Arm, velocity: float = DESIGN_VELOCITY, accel: float = DESIGN_ACCEL,
                   seed: int = 0) -> float:
     """KTOP optimum [m] of an arm with one speed [rad/s] and acceleration [rad/s^2] limit on every joint."""
-    prob = problem_for(arm, "ktop", accel=accel, qdot_max=velocity)
+    prob = problem_for(arm, "ktop", accel=accel, velocity=velocity)
     with np.errstate(divide="ignore", invalid="ignore"):
         res = solve(prob, seed=seed)
         return float(prob.distance(res.x)[0])

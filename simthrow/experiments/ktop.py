@@ -86,10 +86,10 @@ def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, tria
         raise ValueError("give at least one acceleration limit")
     procedure = check_procedure(procedure)
     jobs = jobs or default_jobs()
-    rsop = problem_for(arm, "rsop", qdot_max=velocity)
+    rsop = problem_for(arm, "rsop", velocity=velocity)
     x_rsop = solve(rsop, seed=seed).x
     rsop_best = float(rsop.distance(x_rsop)[0])
-    problems = [problem_for(arm, "ktop", accel=a, jerk=jerk, qdot_max=velocity) for a in accels]
+    problems = [problem_for(arm, "ktop", accel=a, jerk=jerk, velocity=velocity) for a in accels]
     size = batch_size(trials * len(accels), jobs)
     k = procedure_number(procedure)
     tasks = [(prob, procedure, seed, 1000 * (i + 1) + k, chunk)

@@ -3,12 +3,12 @@
 The MJCF file is the one source of truth. Position limits are the chain joints' ranges; the speed
 limits are the model's custom numeric ``velocity_limit`` (one value per chain joint, or one for all);
 a limit side file ``<model>.limits.toml`` next to the model may give (or override) per-joint
-``velocity``, ``acceleration`` and ``jerk`` limits:
+``velocity``, ``accel`` and ``jerk`` limits:
 
     site = "attachment_site"        # optional: the end-effector site
     [joints.shoulder_joint]
     velocity = 3.14159              # rad/s
-    acceleration = 10.0             # rad/s^2
+    accel = 10.0                    # rad/s^2
     jerk = 100.0                    # rad/s^3
 """
 
@@ -74,13 +74,17 @@ def _one_line(exc: Exception) -> str:
     return " ".join(str(exc).split())
 
 
+SIDE_FILE_ALIASES = {"acceleration": "accel"}
+"""Older side-file keys still read: ``acceleration`` is ``accel``."""
+
+
 @dataclass(frozen=True)
 class SideLimits:
     """Per-joint limits read from a side file; None where a joint gives none."""
 
     site: str | None
     velocity: dict
-    acceleration: dict
+    accel: dict
     jerk: dict
 
 
@@ -101,16 +105,19 @@ def read_side_file(path: str | Path) -> SideLimits:
     joints = data.get("joints", {})
     if not isinstance(joints, dict):
         raise LimitError(f"limit file {str(path)!r}: [joints] must be a table of joint names")
-    out = {"velocity": {}, "acceleration": {}, "jerk": {}}
+    out = {"velocity": {}, "accel": {}, "jerk": {}}
     for jname, table in joints.items():
         if not isinstance(table, dict):
             raise LimitError(f"limit file {str(path)!r}: joints.{jname} must be a table")
         for key in table:
-            if key not in out:
+            name = SIDE_FILE_ALIASES.get(key, key)
+            if name not in out:
                 raise LimitError(f"limit file {str(path)!r}: joints.{jname}.{key} is not a limit "
-                                 "(use velocity, acceleration, jerk)")
-            out[key][jname] = table[key]
-    return SideLimits(data.get("site"), out["velocity"], out["acceleration"], out["jerk"])
+                                 "(use velocity, accel, jerk)")
+            if jname in out[name]:
+                raise LimitError(f"limit file {str(path)!r}: joints.{jname} gives {name} twice")
+            out[name][jname] = table[key]
+    return SideLimits(data.get("site"), out["velocity"], out["accel"], out["jerk"])
 
 
 def side_file_for(path: Path) -> Path | None:
@@ -217,10 +224,8 @@ def _limits_from_model(model: mujoco.MjModel, chain: SerialChain, side: SideLimi
             raise LimitError(f"{key} limit missing for joint(s) {', '.join(missing)}")
         return values
 
+    # None when the model gives no speed limits: resolve_limits then asks for --velocity
     velocity = per_joint("velocity", side.velocity if side else None, numeric("velocity_limit"))
-    if velocity is None:
-        raise LimitError("no joint velocity limits: add a custom numeric 'velocity_limit' to the model "
-                         "or a limit side file")
-    accel = per_joint("acceleration", side.acceleration if side else None, numeric("acceleration_limit"))
+    accel = per_joint("acceleration", side.accel if side else None, numeric("acceleration_limit"))
     jerk = per_joint("jerk", side.jerk if side else None, numeric("jerk_limit"))
-    return Limits(q_min=q_min, q_max=q_max, qdot_max=velocity, accel=accel, jerk=jerk)
+    return Limits(q_min=q_min, q_max=q_max, velocity=velocity, accel=accel, jerk=jerk)

@@ -1,4 +1,25 @@
-"""Joint limits and the least displacement a joint needs to reach a release speed from rest.
+"""Joint limits, the one place that resolves them, and the least displacement a joint needs to reach
+a release speed from rest.
+
+Vocabulary (one name per quantity in Python, on the command line, in the limit side file and in JSON):
+
+| quantity | unit | Python / JSON / TOML | CLI |
+|---|---|---|---|
+| position bounds | rad | ``q_min``, ``q_max`` (the MJCF joint ranges) | - |
+| speed limit | rad/s | ``velocity`` | ``--velocity`` |
+| acceleration limit | rad/s^2 | ``accel`` | ``--accel`` |
+| jerk limit | rad/s^3 | ``jerk`` | ``--jerk`` |
+
+Older names kept as documented aliases: ``qdot_max`` (JSON key and ``Limits`` attribute) for
+``velocity``, ``acceleration`` (side-file key) for ``accel``.
+
+Resolution (:func:`resolve_limits`): the model's own limits (joint ranges; ``velocity`` from the
+custom numeric ``velocity_limit`` or the side file; ``accel``/``jerk`` from the side file), then the
+user's :class:`LimitOverrides` on top. A throw that is planned and simulated (``purpose="trajectory"``)
+needs an acceleration limit: where neither the model nor the user gives one, :data:`DEFAULT_ACCEL` and
+:data:`DEFAULT_JERK` apply. A model whose side file gives its own acceleration limits keeps its own jerk
+limits, or none (the UR5e's file gives none: UR publishes none). An optimisation alone
+(``purpose="ktop"``) has no defaults: the KTOP needs an acceleration limit from the model or the user.
 
 Spec section 4: for each joint, the least displacement needed to reach release speed |qdot| from rest
 (and, symmetrically, to stop from it) under an acceleration limit ``a`` [rad/s^2] and optionally a jerk
@@ -13,6 +34,21 @@ import numpy as np
 
 from simthrow.errors import LimitError
 
+DEFAULT_ACCEL = 10.0
+"""[rad/s^2] Acceleration limit of every joint of a planned throw when neither the model nor the user
+gives one (the first value of the study's sweep, spec section 4)."""
+DEFAULT_JERK = 100.0
+"""[rad/s^3] Jerk limit of every joint of a planned throw when neither the model nor the user gives one."""
+
+PLAUSIBLE = {"velocity": (1e-6, 1e4), "accel": (1e-6, 1e6), "jerk": (1e-6, 1e9)}
+"""Range [unit of the limit] in which a limit can give a meaningful throw. Beyond it the arithmetic
+breaks down before the physics does: a speed of 1e4 rad/s (95,000 rpm) already flies the ball
+hundreds of kilometres, squares of larger values overflow; an acceleration or jerk limit below 1e-6
+makes a throw that takes days to reach any speed, and Ruckig's profiles lose their precision. Values
+outside are refused with this reason rather than answered with inf or noise."""
+
+_UNITS = {"velocity": "rad/s", "accel": "rad/s^2", "jerk": "rad/s^3"}
+
 
 def _positive_vector(name: str, value, n: int, *, allow_none: bool = False) -> np.ndarray | None:
     """Broadcast ``value`` (scalar or length-n sequence) to a float array of shape (n,), all > 0."""
@@ -21,7 +57,7 @@ def _positive_vector(name: str, value, n: int, *, allow_none: bool = False) -> n
             return None
         raise LimitError(f"{name} limit is missing")
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise LimitError(f"{name} limit must be numeric, got {value!r}") from None
     if arr.ndim == 0:
@@ -33,25 +69,41 @@ def _positive_vector(name: str, value, n: int, *, allow_none: bool = False) -> n
     return arr
 
 
+def check_plausible(name: str, value) -> None:
+    """Raise LimitError when a limit (scalar or per-joint) lies outside :data:`PLAUSIBLE`."""
+    if value is None:
+        return
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    lo, hi = PLAUSIBLE[name]
+    unit = _UNITS[name]
+    if np.any(arr > hi):
+        raise LimitError(f"{name} limit {float(arr.max()):g} {unit} is above {hi:g} {unit}: no real joint "
+                         "moves like that, and the throw it allows overflows the arithmetic")
+    if np.any(arr < lo):
+        raise LimitError(f"{name} limit {float(arr.min()):g} {unit} is below {lo:g} {unit}: a throw under it "
+                         "would take days to reach any speed")
+
+
 @dataclass(frozen=True)
 class Limits:
     """Per-joint limits of an arm, all arrays of shape (n,).
 
-    q_min, q_max: position bounds [rad]; qdot_max: speed bound [rad/s];
+    q_min, q_max: position bounds [rad]; velocity: speed bound [rad/s] (None only in an arm's own
+    limits when its model gives none; every resolved limit set has one);
     accel: acceleration bound [rad/s^2] or None (RSOP, no trajectory);
     jerk: jerk bound [rad/s^3] or None (acceleration-limited profile only).
     """
 
     q_min: np.ndarray
     q_max: np.ndarray
-    qdot_max: np.ndarray
+    velocity: np.ndarray
     accel: np.ndarray | None = None
     jerk: np.ndarray | None = None
 
     def __post_init__(self):
         n = len(self.q_min)
-        q_min = np.asarray(self.q_min, dtype=float).reshape(-1)
-        q_max = np.asarray(self.q_max, dtype=float).reshape(-1)
+        q_min = np.array(self.q_min, dtype=float).reshape(-1)
+        q_max = np.array(self.q_max, dtype=float).reshape(-1)
         if q_max.shape != (n,):
             raise LimitError(f"position limits need {n} lower and {n} upper values")
         if not (np.all(np.isfinite(q_min)) and np.all(np.isfinite(q_max))):
@@ -60,11 +112,20 @@ class Limits:
             raise LimitError(f"position limits must have q_min < q_max, got {q_min.tolist()} / {q_max.tolist()}")
         object.__setattr__(self, "q_min", q_min)
         object.__setattr__(self, "q_max", q_max)
-        object.__setattr__(self, "qdot_max", _positive_vector("velocity", self.qdot_max, n))
+        # velocity None: the model gives no speed limit (resolve_limits then needs the user's)
+        object.__setattr__(self, "velocity", _positive_vector("velocity", self.velocity, n, allow_none=True))
         object.__setattr__(self, "accel", _positive_vector("acceleration", self.accel, n, allow_none=True))
         object.__setattr__(self, "jerk", _positive_vector("jerk", self.jerk, n, allow_none=True))
         if self.jerk is not None and self.accel is None:
             raise LimitError("a jerk limit needs an acceleration limit too")
+        for array in (self.q_min, self.q_max, self.velocity, self.accel, self.jerk):
+            if array is not None:
+                array.flags.writeable = False
+
+    @property
+    def qdot_max(self) -> np.ndarray:
+        """Alias of :attr:`velocity` (the study's symbol), kept for older code."""
+        return self.velocity
 
     @property
     def n(self) -> int:
@@ -79,8 +140,82 @@ class Limits:
         def lst(a):
             return None if a is None else [float(x) for x in a]
 
-        return {"q_min": lst(self.q_min), "q_max": lst(self.q_max), "qdot_max": lst(self.qdot_max),
+        return {"q_min": lst(self.q_min), "q_max": lst(self.q_max), "velocity": lst(self.velocity),
                 "accel": lst(self.accel), "jerk": lst(self.jerk)}
+
+
+@dataclass(frozen=True)
+class LimitOverrides:
+    """The user's limits on top of the model's: each None (keep the model's), a number for every joint,
+    or one value per joint. velocity [rad/s], accel [rad/s^2], jerk [rad/s^3]; ``jerk=False`` removes
+    the jerk limit (an acceleration-limited throw)."""
+
+    velocity: object = None
+    accel: object = None
+    jerk: object = None
+
+    def __post_init__(self):
+        for name in ("velocity", "accel", "jerk"):
+            value = getattr(self, name)
+            if value is None or (name == "jerk" and value is False):
+                continue
+            if isinstance(value, (list, tuple, np.ndarray)):
+                value = tuple(float(x) for x in np.asarray(value, dtype=float).reshape(-1))
+                object.__setattr__(self, name, value)
+            check_plausible(name, value)
+
+    @staticmethod
+    def scaled(factor: float, base: "Limits") -> "LimitOverrides":
+        """Overrides that give the resolved limits ``base`` with its acceleration and jerk limits scaled
+        by ``factor`` (and ``base`` itself at factor 1)."""
+        return LimitOverrides(velocity=tuple(base.velocity), accel=tuple(base.accel * factor),
+                              jerk=False if base.jerk is None else tuple(base.jerk * factor))
+
+
+PURPOSES = ("rsop", "ktop", "trajectory")
+
+
+def resolve_limits(model_limits: "Limits", overrides: LimitOverrides = LimitOverrides(), *,
+                   purpose: str = "rsop") -> "Limits":
+    """The limits a problem or a planned throw uses: the model's, the user's overrides on top (see the
+    module docstring). purpose: "rsop" (positions and speeds only), "ktop" (an acceleration limit is
+    required, no defaults) or "trajectory" (defaults :data:`DEFAULT_ACCEL`, :data:`DEFAULT_JERK`).
+    A model without speed limits of its own (``model_limits.velocity`` None) needs ``overrides.velocity``."""
+    if purpose not in PURPOSES:
+        raise ValueError(f"unknown purpose {purpose!r}")
+    ov = overrides
+    if ov.velocity is not None:
+        velocity = ov.velocity
+    elif model_limits.velocity is None:
+        raise LimitError("no joint velocity limits: add a custom numeric 'velocity_limit' to the model, a limit "
+                         "side file, or give --velocity")
+    else:
+        velocity = model_limits.velocity
+    check_plausible("velocity", velocity)
+    if purpose == "rsop":
+        return Limits(q_min=model_limits.q_min, q_max=model_limits.q_max, velocity=velocity)
+    own_accel = model_limits.accel is not None
+    if ov.accel is not None:
+        accel = ov.accel
+    elif own_accel:
+        accel = model_limits.accel
+    elif purpose == "trajectory":
+        accel = DEFAULT_ACCEL
+    else:
+        raise LimitError("the KTOP needs an acceleration limit (--accel A, or accel in the limit file)")
+    if ov.jerk is False:
+        jerk = None
+    elif ov.jerk is not None:
+        jerk = ov.jerk
+    elif own_accel:
+        jerk = model_limits.jerk
+    elif purpose == "trajectory":
+        jerk = DEFAULT_JERK
+    else:
+        jerk = None
+    check_plausible("accel", accel)
+    check_plausible("jerk", jerk)
+    return Limits(q_min=model_limits.q_min, q_max=model_limits.q_max, velocity=velocity, accel=accel, jerk=jerk)
 
 
 def displacement(qdot, accel, jerk=None):

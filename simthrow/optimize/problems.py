@@ -86,11 +86,11 @@ class ThrowProblem:
     # --- bounds and splitting --------------------------------------------------------------------
     @property
     def lower(self) -> np.ndarray:
-        return np.concatenate([self.limits.q_min, -self.limits.qdot_max])
+        return np.concatenate([self.limits.q_min, -self.limits.velocity])
 
     @property
     def upper(self) -> np.ndarray:
-        return np.concatenate([self.limits.q_max, self.limits.qdot_max])
+        return np.concatenate([self.limits.q_max, self.limits.velocity])
 
     def split(self, x):
         x = np.asarray(x, dtype=float)
@@ -179,7 +179,7 @@ class ThrowProblem:
         u = rng.uniform(-1.0, 1.0, size=(count, self.n))
         if self.kind is ProblemKind.KTOP:
             room = np.minimum(q - lim.q_min, lim.q_max - q)
-            top = np.minimum(lim.qdot_max, max_speed_for_displacement(room, lim.accel, lim.jerk))
+            top = np.minimum(lim.velocity, max_speed_for_displacement(room, lim.accel, lim.jerk))
         else:
-            top = lim.qdot_max
+            top = lim.velocity
         return np.concatenate([q, u * top], axis=1)

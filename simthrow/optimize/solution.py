@@ -16,9 +16,12 @@ class ThrowSolution:
 
     distance: Dc [m]; q [rad], qdot [rad/s]: release state per chain joint; release_position [m] and
     release_velocity [m/s] of the ball centre; landing: [x, y] on z = 0 [m]; flight_time [s];
-    accel [rad/s^2], jerk [rad/s^3]: per-joint limits of a KTOP (None for an RSOP, jerk None when not
-    given); displacement: per-joint least displacement dq [rad] of a KTOP release. valid is False
+    limits: the limits it was solved under (a KTOP's include accel [rad/s^2] and possibly jerk
+    [rad/s^3]); displacement: per-joint least displacement dq [rad] of a KTOP release. valid is False
     (distance 0, landing None) only for a single procedure trial that ended on a state that never lands.
+
+    JSON (:meth:`to_dict`) flattens the limits into ``q_min``, ``q_max``, ``velocity``, ``accel`` and
+    ``jerk`` (``accel`` and ``jerk`` null for an RSOP), with ``qdot_max`` as an alias of ``velocity``.
     """
 
     arm: str
@@ -31,11 +34,7 @@ class ThrowSolution:
     landing: tuple | None
     flight_time: float | None
     joint_names: tuple
-    q_min: tuple
-    q_max: tuple
-    qdot_max: tuple
-    accel: tuple | None = None
-    jerk: tuple | None = None
+    limits: Limits
     displacement: tuple | None = None
     valid: bool = True
     procedure: str = "multistart"
@@ -43,14 +42,35 @@ class ThrowSolution:
     iterations: int = 0
     solve_time: float = 0.0
 
+    @property
+    def q_min(self) -> tuple:
+        return tuple(float(x) for x in self.limits.q_min)
+
+    @property
+    def q_max(self) -> tuple:
+        return tuple(float(x) for x in self.limits.q_max)
+
+    @property
+    def velocity(self) -> tuple:
+        return tuple(float(x) for x in self.limits.velocity)
+
+    @property
+    def accel(self) -> tuple | None:
+        return None if self.limits.accel is None else tuple(float(x) for x in self.limits.accel)
+
+    @property
+    def jerk(self) -> tuple | None:
+        return None if self.limits.jerk is None else tuple(float(x) for x in self.limits.jerk)
+
     def to_dict(self) -> dict:
-        return {f.name: jsonable(getattr(self, f.name)) for f in dataclasses.fields(self)}
+        out = {}
+        for f in dataclasses.fields(self):
+            if f.name == "limits":
+                out.update(q_min=self.q_min, q_max=self.q_max, velocity=self.velocity, qdot_max=self.velocity,
+                           accel=self.accel, jerk=self.jerk)
+            else:
+                out[f.name] = getattr(self, f.name)
+        return jsonable(out)
 
     def to_json(self, indent: int | None = 2) -> str:
         return to_json(self, indent)
-
-    def limits(self) -> Limits:
-        """The limits this solution was optimised under (a KTOP's include accel and jerk)."""
-        return Limits(q_min=np.array(self.q_min), q_max=np.array(self.q_max), qdot_max=np.array(self.qdot_max),
-                      accel=None if self.accel is None else np.array(self.accel),
-                      jerk=None if self.jerk is None else np.array(self.jerk))

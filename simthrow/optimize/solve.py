@@ -6,24 +6,31 @@ import time
 
 import numpy as np
 
+from simthrow.errors import InfeasibleError
 from simthrow.flight import vacuum as ballistics
 from simthrow.model.arm import Arm
-from simthrow.errors import InfeasibleError
-from simthrow.model.limits import Limits
-from simthrow.optimize.problems import ThrowProblem
+from simthrow.model.limits import LimitOverrides, resolve_limits
+from simthrow.optimize.problems import ProblemKind, ThrowProblem
 from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solvers import LocalResult, check_procedure, run_procedure, solve
 
 
-def problem_for(arm: Arm, problem: str = "rsop", accel=None, jerk=None, qdot_max=None) -> ThrowProblem:
-    """The RSOP or KTOP of an arm. accel/jerk/qdot_max: scalar or per-joint overrides of the model's
-    limits (None keeps the model's; the KTOP needs an acceleration limit from one or the other)."""
-    lim = arm.limits
-    lim = Limits(q_min=lim.q_min, q_max=lim.q_max,
-                 qdot_max=lim.qdot_max if qdot_max is None else qdot_max,
-                 accel=(lim.accel if accel is None else accel) if problem == "ktop" else None,
-                 jerk=(lim.jerk if jerk is None else jerk) if problem == "ktop" else None)
-    return ThrowProblem(arm.chain, lim, kind=problem)
+def _overrides(limits: LimitOverrides | None, velocity, accel, jerk) -> LimitOverrides:
+    if limits is not None:
+        if any(x is not None for x in (velocity, accel, jerk)):
+            raise ValueError("give either limits=LimitOverrides(...) or velocity/accel/jerk, not both")
+        return limits
+    return LimitOverrides(velocity=velocity, accel=accel, jerk=jerk)
+
+
+def problem_for(arm: Arm, problem: str = "rsop", accel=None, jerk=None, velocity=None, *,
+                limits: LimitOverrides | None = None) -> ThrowProblem:
+    """The RSOP or KTOP of an arm under the model's limits with the user's overrides on top
+    (:func:`simthrow.model.limits.resolve_limits`): either ``limits`` or the velocity [rad/s], accel
+    [rad/s^2] and jerk [rad/s^3] shorthands (each a scalar or per joint; None keeps the model's)."""
+    kind = ProblemKind(problem) if not isinstance(problem, ProblemKind) else problem
+    resolved = resolve_limits(arm.limits, _overrides(limits, velocity, accel, jerk), purpose=kind.value)
+    return ThrowProblem(arm.chain, resolved, kind=kind)
 
 
 def solution_from(arm: Arm, prob: ThrowProblem, result: LocalResult, *, procedure: str, seed,
@@ -41,31 +48,28 @@ def solution_from(arm: Arm, prob: ThrowProblem, result: LocalResult, *, procedur
     valid = bool(ballistics.reach_discriminant(p, v) >= 0 and ballistics.flight_time(p, v) >= 0)
     if not valid and require_valid:
         raise InfeasibleError(f"no release state of arm {arm.name!r} within these limits reaches the landing plane")
-    lim = prob.limits
-    ktop = prob.kind == "ktop"
+    ktop = prob.kind is ProblemKind.KTOP
     return ThrowSolution(
-        arm=arm.name, problem=prob.kind,
+        arm=arm.name, problem=prob.kind.value,
         distance=float(ballistics.distance(p, v)) if valid else 0.0, valid=valid,
         q=tuple(q), qdot=tuple(qdot), release_position=tuple(p), release_velocity=tuple(v),
         landing=tuple(ballistics.landing_point(p, v)) if valid else None,
         flight_time=float(ballistics.flight_time(p, v)) if valid else None,
-        joint_names=arm.joint_names, q_min=tuple(lim.q_min), q_max=tuple(lim.q_max),
-        qdot_max=tuple(lim.qdot_max),
-        accel=tuple(lim.accel) if ktop else None,
-        jerk=tuple(lim.jerk) if ktop and lim.jerk is not None else None,
+        joint_names=arm.joint_names, limits=prob.limits,
         displacement=tuple(prob.displacement(qdot)) if ktop else None,
         procedure=procedure, seed=seed, iterations=result.iterations, solve_time=solve_time)
 
 
-def optimize(arm: Arm, problem: str = "rsop", *, accel=None, jerk=None, qdot_max=None, seed: int = 0,
-             procedure: str | None = None, extra_guesses=()) -> ThrowSolution:
+def optimize(arm: Arm, problem: str = "rsop", *, accel=None, jerk=None, velocity=None,
+             limits: LimitOverrides | None = None, seed: int = 0, procedure: str | None = None,
+             extra_guesses=()) -> ThrowSolution:
     """Farthest throw of an arm: the RSOP (Eq. 8) or the KTOP (Eq. 16) under accel [rad/s^2] and
-    optionally jerk [rad/s^3] limits.
+    optionally jerk [rad/s^3] limits (``limits`` or the shorthands, see :func:`problem_for`).
 
     procedure None runs the seeded multi-start solve (global optimum); "opt1".."opt11" runs one trial
     of that study procedure from the seed's guess.
     """
-    prob = problem_for(arm, problem, accel, jerk, qdot_max)
+    prob = problem_for(arm, problem, accel, jerk, velocity, limits=limits)
     t0 = time.perf_counter()
     if procedure is None:
         result = solve(prob, seed=seed, extra_guesses=extra_guesses)

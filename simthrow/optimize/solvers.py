@@ -67,13 +67,13 @@ def initial_guess(problem: ThrowProblem, procedure: str, rng: np.random.Generato
         return problem.random_states(rng, 1)[0]
     if strategy == "full_speed":
         x = problem.random_states(rng, 1)[0]
-        x[n:] = problem.limits.qdot_max
+        x[n:] = problem.limits.velocity
         return x
     if strategy == "speed_signs":
         x = problem.random_states(rng, 1)[0]
         signs = ((np.arange(2 ** n)[:, None] >> np.arange(n)) & 1) * 2.0 - 1.0
         cands = np.repeat(x[None, :], 2 ** n, axis=0)
-        cands[:, n:] = signs * problem.limits.qdot_max
+        cands[:, n:] = signs * problem.limits.velocity
         return _best(problem, cands)
     return _best(problem, problem.random_states(rng, size))
 

@@ -15,11 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simthrow.model.arm import Arm
-from simthrow.simulate.dynamics import InverseDynamics, TorqueReport, torque_limits, trajectory_torques
 from simthrow.errors import InfeasibleError, LimitError
-from simthrow.optimize.solve import optimize, problem_for
+from simthrow.model.arm import Arm
+from simthrow.model.limits import LimitOverrides, Limits
 from simthrow.optimize.solution import ThrowSolution
+from simthrow.optimize.solve import optimize
+from simthrow.simulate.dynamics import InverseDynamics, TorqueReport, torque_limits, trajectory_torques
 from simthrow.trajectory.throw import ThrowTrajectory, plan_throw
 
 
@@ -40,31 +41,27 @@ class TorqueFeasibleThrow:
                 "search": [{"scale": s, "worst_torque_ratio": r, "distance": d} for s, r, d in self.tried]}
 
 
-def ktop_trajectory(arm: Arm, sol: ThrowSolution) -> ThrowTrajectory:
-    """The full trajectory of a KTOP solution under the limits it was solved with."""
-    return plan_throw(sol.q, sol.qdot, sol.limits())
-
-
 HEADROOM = 0.02
 """Share of each torque limit kept free for the tracking controller's feedback: the planned
 (inverse-dynamics) torques must stay within (1 - HEADROOM) x the limit."""
 
 
-def farthest_torque_feasible(arm: Arm, accel=None, jerk=None, qdot_max=None, seed: int = 0, *,
+def farthest_torque_feasible(arm: Arm, base: Limits, seed: int = 0, *,
                              iterations: int = 14, min_scale: float = 1e-3,
                              headroom: float = HEADROOM) -> TorqueFeasibleThrow:
-    """Largest s in [min_scale, 1] (bisection, ``iterations`` steps) whose KTOP throw under
-    (s accel, s jerk) needs no more than (1 - headroom) x the actuators' torque limits."""
+    """Largest s in [min_scale, 1] (bisection, ``iterations`` steps) whose KTOP throw under the
+    limits ``base`` with (s accel, s jerk) needs no more than (1 - headroom) x the actuators' torque
+    limits. ``base`` must have an acceleration limit (the resolved limits of a planned throw)."""
     if torque_limits(arm) is None:
         raise LimitError(f"arm {arm.name!r} has no actuator force ranges: no torque limits to respect")
-    base = problem_for(arm, "ktop", accel=accel, jerk=jerk, qdot_max=qdot_max).limits
+    if base.accel is None:
+        raise LimitError("the torque-feasible search needs an acceleration limit to scale")
     inverse = InverseDynamics.for_arm(arm)
     tried = []
 
     def attempt(s: float):
-        sol = optimize(arm, "ktop", accel=base.accel * s, jerk=None if base.jerk is None else base.jerk * s,
-                       qdot_max=base.qdot_max, seed=seed)
-        traj = ktop_trajectory(arm, sol)
+        sol = optimize(arm, "ktop", limits=LimitOverrides.scaled(s, base), seed=seed)
+        traj = plan_throw(sol.q, sol.qdot, sol.limits)
         tq = trajectory_torques(arm, traj, inverse=inverse)
         tried.append((float(s), tq.worst_ratio, sol.distance))
         return sol, traj, tq, tq.worst_ratio <= 1.0 - headroom

@@ -232,7 +232,7 @@ class ThrowTrajectory:
                              [self.release_time]])
         q, qd, qdd, jk = self._eval(ts)
         pos = float(np.min(np.minimum(q - limits.q_min, limits.q_max - q)))
-        vel = float(np.min(limits.qdot_max - np.abs(qd)))
+        vel = float(np.min(limits.velocity - np.abs(qd)))
         acc = float(np.min(limits.accel - np.abs(qdd))) if limits.accel is not None else math.inf
         jerk = float(np.min(limits.jerk - np.abs(jk))) if limits.jerk is not None else None
         return LimitMargins(position=pos, velocity=vel, acceleration=acc, jerk=jerk)
@@ -242,7 +242,7 @@ class ThrowTrajectory:
         joint's segments; one sample at a time and slow, for verification only. t of shape (m,)."""
         ts = np.asarray(t, dtype=float).reshape(-1)
         lim = self.limits
-        vmax = np.maximum(lim.qdot_max, np.abs(self.qdot_release)) * (1.0 + _VMAX_SLACK)
+        vmax = np.maximum(lim.velocity, np.abs(self.qdot_release)) * (1.0 + _VMAX_SLACK)
         jmax = lim.jerk if lim.jerk is not None else np.full(self.n, math.inf)
         out = np.zeros((3, ts.size, self.n))
         for i in range(self.n):
@@ -294,7 +294,7 @@ def plan_throw(q_release, qdot_release, limits: Limits) -> ThrowTrajectory:
     amax = limits.accel
     jerk = limits.jerk
     jmax = jerk if jerk is not None else np.full(n, math.inf)
-    vmax = np.maximum(limits.qdot_max, np.abs(v_r)) * (1.0 + _VMAX_SLACK)
+    vmax = np.maximum(limits.velocity, np.abs(v_r)) * (1.0 + _VMAX_SLACK)
 
     dq = displacement(np.abs(v_r), amax, jerk)
     sign = np.sign(v_r)

@@ -1,0 +1,102 @@
+"""The configuration of a throw: everything a user can choose between the model and the report.
+
+:class:`ThrowConfig` is one immutable value; :func:`simthrow.pipeline.plan` and
+:func:`simthrow.pipeline.run` take it, the command line builds it from its options, and the
+benchmarks and experiments use it the same way. Each field checks its value on construction
+(:class:`simthrow.errors.InputError` with a one-line reason), so a run never starts on bad input.
+
+Fields and defaults
+-------------------
+- ``limits``: :class:`simthrow.model.limits.LimitOverrides` on top of the model's limits; a planned
+  throw defaults to 10 rad/s^2 and 100 rad/s^3 where neither gives one (see
+  :func:`simthrow.model.limits.resolve_limits`).
+- ``seed``: of the multi-start solve.
+- ``timestep`` [s], ``integrator``: the simulation's, instead of the model's (RK4 at 1 ms for the
+  shipped arms). The timestep must not exceed :data:`MAX_TIMESTEP`.
+- ``gains``: the computed-torque feedback (:class:`simthrow.simulate.rollout.Gains`).
+- ``torque_feasible``: scale the acceleration and jerk limits down until the planned torques fit.
+- ``tolerance`` [m]: largest landing error (simulated against predicted landing) that passes.
+- ``flight``: the flight model that predicts the landing (vacuum by default).
+- ``video``: :class:`VideoOptions`, or None for no video.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from simthrow.errors import InputError
+from simthrow.flight import VACUUM, FlightModel
+from simthrow.model.limits import LimitOverrides
+from simthrow.simulate.rollout import INTEGRATORS, Gains
+
+DEFAULT_TOLERANCE = 1e-3
+"""[m] Landing error a validation accepts by default: 1 mm. The vacuum throws of the shipped arms land
+within 0.03 mm of the prediction at RK4 1 ms (docs/validation.md), so 1 mm leaves a factor of 30 for
+other arms and settings while still catching anything a user would notice on the floor."""
+
+MAX_TIMESTEP = 0.005
+"""[s] Largest simulation timestep accepted. The feedback runs at 60 rad/s: its discrete-time
+behaviour stays close to the continuous design only while frequency x timestep is well below 1 (0.3
+at 5 ms), and the grip weld needs several steps to resolve its own dynamics within a throw of a few
+tenths of a second. At 0.5 s the first version simulated a 4.4 m landing error and 1e28 N m."""
+
+
+@dataclass(frozen=True)
+class VideoOptions:
+    """A video of the simulated throw: path (.mp4 or .gif), fps [frames/s], width and height
+    [pixels], slowmo (video seconds per simulated second), camera (a model camera, or None for the
+    fitted free camera). Checked by the renderer before any simulation."""
+
+    path: Path
+    fps: float = 30.0
+    width: int = 640
+    height: int = 480
+    slowmo: float = 1.0
+    camera: str | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "path", Path(self.path))
+
+
+@dataclass(frozen=True)
+class ThrowConfig:
+    """What to throw and how to check it (see the module docstring for every field)."""
+
+    limits: LimitOverrides = field(default_factory=LimitOverrides)
+    seed: int = 0
+    timestep: float | None = None
+    integrator: str | None = None
+    gains: Gains = field(default_factory=Gains)
+    torque_feasible: bool = False
+    tolerance: float = DEFAULT_TOLERANCE
+    flight: FlightModel = VACUUM
+    video: VideoOptions | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.limits, LimitOverrides):
+            raise InputError("limits must be a LimitOverrides")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.timestep is not None:
+            h = float(self.timestep)
+            if not (math.isfinite(h) and h > 0):
+                raise InputError(f"timestep must be positive, got {self.timestep}")
+            if h > MAX_TIMESTEP:
+                raise InputError(f"timestep {h:g} s is above {MAX_TIMESTEP:g} s: the 60 rad/s feedback and the "
+                                 "grip weld are not resolved at such steps (see docs/validation.md)")
+            object.__setattr__(self, "timestep", h)
+        if self.integrator is not None:
+            key = str(self.integrator).lower()
+            if key not in INTEGRATORS:
+                raise InputError(f"unknown integrator {self.integrator!r}; use one of {', '.join(INTEGRATORS)}")
+            object.__setattr__(self, "integrator", key)
+        if not (isinstance(self.tolerance, (int, float)) and math.isfinite(self.tolerance) and self.tolerance > 0):
+            raise InputError(f"tolerance must be a positive length in metres, got {self.tolerance!r}")
+        if not isinstance(self.flight, FlightModel):
+            raise InputError("flight must be a flight model (simthrow.flight.FlightModel)")
+
+    def with_(self, **changes) -> "ThrowConfig":
+        """A copy with some fields replaced (checked again)."""
+        return replace(self, **changes)

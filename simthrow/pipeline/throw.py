@@ -1,0 +1,368 @@
+"""The throw pipeline as library functions: :func:`plan` (optimise the KTOP release state, plan the
+Ruckig trajectory through it, check it against every limit) and :func:`run` (execute it in MuJoCo,
+compare where the ball really lands with the landing point predicted for the planned release state,
+and give a verdict). Both take one :class:`simthrow.pipeline.config.ThrowConfig`; the command line,
+the benchmarks and the experiments call them.
+
+Verdict
+-------
+A validation is a claim: the report lists what was compared, the bound, and whether it held
+(:class:`Verdict`). It passes when the simulated landing is within ``config.tolerance`` of the
+prediction and the planned trajectory stays within every kinematic limit; with
+``config.torque_feasible`` the planned torques must also fit the actuators. The command line exits
+with 1 when it does not pass (2 stays for bad input).
+
+The landing error is split into three parts whose vectors add up to it exactly:
+
+    simulated - planned = (simulated - ballistic(ball at release))        flight
+                        + (ballistic(ball) - ballistic(site at release))   ball versus site (grip)
+                        + (ballistic(site) - planned)                      arm tracking
+
+where ballistic(x) is the analytic landing point (Eq. 6, 7) of a release state x, "ball" is the
+ball centre's simulated state at the release instant and "site" the end-effector site's, computed
+from the simulated joint positions and speeds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from simthrow.errors import InfeasibleError, ModelError, SimulationError
+from simthrow.flight import vacuum as ballistics
+from simthrow.io import jsonable
+from simthrow.model.arm import Arm
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK, LimitOverrides, Limits, resolve_limits
+from simthrow.model.scene import BALL_BODY, GRIP, find_ball, with_ball
+from simthrow.optimize.solution import ThrowSolution
+from simthrow.optimize.solve import optimize
+from simthrow.pipeline.config import ThrowConfig, VideoOptions
+from simthrow.pipeline.torque_feasible import TorqueFeasibleThrow, farthest_torque_feasible
+from simthrow.render.video import RenderInfo, check_camera, check_video_options, check_video_path, render_throw
+from simthrow.render.overlay import summary_lines
+from simthrow.simulate.dynamics import TorqueReport, rollout_torques
+from simthrow.simulate.rollout import Gains, Rollout, prepare_model, simulate
+from simthrow.trajectory.throw import LimitMargins, ThrowTrajectory, plan_throw
+
+__all__ = ["DEFAULT_ACCEL", "DEFAULT_JERK", "Check", "LandingDecomposition", "ThrowPlan", "ValidationReport",
+           "Verdict", "check_scene", "decompose", "plan", "run", "validate"]
+
+
+@dataclass(frozen=True, eq=False)
+class ThrowPlan:
+    """A planned throw: solution (the release state and its predicted landing), limits (those it was
+    solved and planned under), trajectory (rest -> release -> rest) and its worst margin per limit;
+    torque_search: the torque-feasible search when the config asked for one (its scale is
+    ``torque_scale``); timings: wall-clock seconds of the stages [s]."""
+
+    arm: str
+    solution: ThrowSolution
+    limits: Limits
+    trajectory: ThrowTrajectory
+    margins: LimitMargins
+    torque_search: TorqueFeasibleThrow | None
+    timings: dict
+
+    @property
+    def within_limits(self) -> bool:
+        return self.margins.ok()
+
+    @property
+    def torque_scale(self) -> float | None:
+        return None if self.torque_search is None else self.torque_search.scale
+
+
+@dataclass(frozen=True)
+class Check:
+    """One compared quantity of a validation: name, value and bound in ``unit``, passed."""
+
+    name: str
+    value: float
+    bound: float
+    unit: str
+    passed: bool
+    what: str
+
+    def to_dict(self) -> dict:
+        return jsonable({"name": self.name, "value": self.value, "bound": self.bound, "unit": self.unit,
+                         "passed": self.passed, "what": self.what})
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The checks of a validation; it passes when every one does."""
+
+    checks: tuple
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    def failed(self) -> tuple:
+        return tuple(c for c in self.checks if not c.passed)
+
+    def to_dict(self) -> dict:
+        return {"passed": self.passed, "checks": [c.to_dict() for c in self.checks]}
+
+
+@dataclass(frozen=True)
+class LandingDecomposition:
+    """Where the landing error comes from; landing shifts are (2,) vectors [m] on z = 0 that add up
+    to ``simulated landing - planned landing``.
+
+    tracking: joint position error ``q_error`` (n,) [rad] and speed error ``qdot_error`` (n,)
+    [rad/s] of the simulated arm at the release (simulated - planned), and ``tracking_shift``, the
+    landing shift they cause (ballistic landing of the site's simulated release state - planned).
+    grip: ball centre minus site at the release, ``ball_position_error`` (3,) [m] and
+    ``ball_velocity_error`` (3,) [m/s], and ``grip_shift`` (ballistic landing of the ball's release
+    state - that of the site's). flight: ``flight_shift``, simulated landing - ballistic landing of
+    the ball's own simulated release state (what the integrator adds in flight).
+    """
+
+    q_error: np.ndarray
+    qdot_error: np.ndarray
+    tracking_shift: np.ndarray
+    ball_position_error: np.ndarray
+    ball_velocity_error: np.ndarray
+    grip_shift: np.ndarray
+    flight_shift: np.ndarray
+
+    def to_dict(self) -> dict:
+        n = np.linalg.norm
+        return jsonable({
+            "tracking": {"q_error": self.q_error, "qdot_error": self.qdot_error,
+                         "max_abs_q_error": float(np.max(np.abs(self.q_error))),
+                         "max_abs_qdot_error": float(np.max(np.abs(self.qdot_error))),
+                         "landing_shift": self.tracking_shift, "landing_shift_norm": float(n(self.tracking_shift))},
+            "ball_vs_site": {"position_error": self.ball_position_error,
+                             "velocity_error": self.ball_velocity_error,
+                             "position_error_norm": float(n(self.ball_position_error)),
+                             "velocity_error_norm": float(n(self.ball_velocity_error)),
+                             "landing_shift": self.grip_shift, "landing_shift_norm": float(n(self.grip_shift))},
+            "flight": {"landing_shift": self.flight_shift, "landing_shift_norm": float(n(self.flight_shift))},
+        })
+
+
+@dataclass(frozen=True, eq=False)
+class ValidationReport:
+    """One validated throw.
+
+    planned: the KTOP solution (release state, predicted landing and distance Dc); trajectory: the
+    Ruckig trajectory through it, ``margins`` its worst margin per limit (negative: violated) and
+    ``within_limits``; rollout: the simulation; landing (2,) [m] and distance [m]: where the ball
+    centre crossed z = 0 in the simulation and its distance from the base; landing_error [m]: distance
+    between the planned and the simulated landing points; decomposition: where that error comes from;
+    torques: peak torque [N m] and mechanical power [W] per joint over the whole simulated throw,
+    as commanded (never clipped), against the actuators' torque limits; timings: wall-clock seconds
+    of the stages (optimise, plan, simulate); torque_scale: the factor on the acceleration and jerk
+    limits when the throw was made torque-feasible, else None; verdict: what was compared and whether
+    it held (``passed``); tolerance [m]: the landing-error bound; video: what was rendered, or None.
+    """
+
+    arm: str
+    planned: ThrowSolution
+    trajectory: ThrowTrajectory
+    margins: LimitMargins
+    within_limits: bool
+    rollout: Rollout
+    landing: np.ndarray
+    distance: float
+    landing_error: float
+    decomposition: LandingDecomposition
+    torques: TorqueReport
+    timings: dict
+    verdict: Verdict
+    tolerance: float
+    torque_scale: float | None = None
+    video: RenderInfo | None = None
+
+    @property
+    def passed(self) -> bool:
+        return self.verdict.passed
+
+    def to_dict(self) -> dict:
+        r = self.rollout
+        out = {
+            "arm": self.arm,
+            "passed": self.passed,
+            "tolerance": self.tolerance,
+            "verdict": self.verdict.to_dict(),
+            "planned": self.planned.to_dict(),
+            "trajectory": {"duration": self.trajectory.duration, "release_time": self.trajectory.release_time,
+                           "within_limits": bool(self.within_limits), "margins": self.margins.to_dict(),
+                           "q_start": self.trajectory.q_start, "q_end": self.trajectory.q_end},
+            "simulated": {"landing": self.landing, "distance": self.distance,
+                          "landing_time": r.landing_time, "flight_time": r.landing_time - r.release_time,
+                          "release_position": r.ball_release_position,
+                          "release_velocity": r.ball_release_velocity,
+                          "timestep": r.timestep, "steps": r.n_steps, "release_step": r.release_index},
+            "landing_error": self.landing_error,
+            "decomposition": self.decomposition.to_dict(),
+            "torques": self.torques.to_dict(),
+            "within_torque_limits": bool(self.torques.within_limits),
+            "torque_scale": self.torque_scale,
+            "timings": self.timings,
+        }
+        if self.video is not None:
+            out["video"] = self.video.to_dict()
+        return jsonable(out)
+
+
+def check_scene(arm: Arm, timestep: float | None = None, integrator: str | None = None) -> None:
+    """Raise ModelError unless the arm's model can validate a throw: a ball and its grip
+    (:func:`simthrow.model.scene.find_ball`) and the ballistics' gravity."""
+    model = prepare_model(arm, timestep, integrator)
+    find_ball(model, arm.chain, body=BALL_BODY, weld=GRIP)
+    gravity = np.asarray(model.opt.gravity, dtype=float)
+    if not np.allclose(gravity, [0.0, 0.0, -ballistics.G], rtol=0.0, atol=1e-12):
+        raise ModelError(f"the model's gravity is {gravity.tolist()}; the analytic landing point assumes "
+                         f"(0, 0, -{ballistics.G}) m/s^2 (option gravity=\"0 0 -{ballistics.G}\")")
+
+
+def decompose(planned_landing, rollout: Rollout, q_planned, qdot_planned) -> LandingDecomposition:
+    """Split ``rollout.landing_point - planned_landing`` into tracking, grip and flight shifts."""
+    site_landing = ballistics.landing_point(rollout.site_release_position, rollout.site_release_velocity)
+    ball_landing = ballistics.landing_point(rollout.ball_release_position, rollout.ball_release_velocity)
+    if not (np.all(np.isfinite(site_landing)) and np.all(np.isfinite(ball_landing))):
+        raise SimulationError("the simulated release state does not reach the landing plane")
+    return LandingDecomposition(
+        q_error=rollout.release_q - np.asarray(q_planned, dtype=float),
+        qdot_error=rollout.release_qd - np.asarray(qdot_planned, dtype=float),
+        tracking_shift=site_landing - np.asarray(planned_landing, dtype=float),
+        ball_position_error=rollout.ball_release_position - rollout.site_release_position,
+        ball_velocity_error=rollout.ball_release_velocity - rollout.site_release_velocity,
+        grip_shift=ball_landing - site_landing,
+        flight_shift=rollout.landing_point - ball_landing)
+
+
+def _check_solution(arm: Arm, solution: ThrowSolution) -> None:
+    if solution.problem != "ktop" or solution.accel is None:
+        raise InfeasibleError("a planned throw needs a KTOP solution (it has the acceleration limits the "
+                              "trajectory needs)")
+    if not solution.valid:
+        raise InfeasibleError(f"no release state of arm {arm.name!r} within these limits reaches the landing plane")
+    if tuple(solution.joint_names) != tuple(arm.joint_names):
+        raise InfeasibleError(f"the solution is for joints {', '.join(solution.joint_names)}, arm {arm.name!r} "
+                              f"has {', '.join(arm.joint_names)}")
+
+
+def plan(arm: Arm, config: ThrowConfig = ThrowConfig(), *, solution: ThrowSolution | None = None) -> ThrowPlan:
+    """Optimise (unless ``solution`` is given: a KTOP solution of this arm, for instance an aimed
+    throw), then plan and check the trajectory, once. With ``config.torque_feasible`` the
+    acceleration and jerk limits are scaled down until the planned torques fit (the search plans
+    each candidate's trajectory; the chosen one is reused, not planned again)."""
+    timings = {}
+    search = None
+    t0 = time.perf_counter()
+    if solution is not None:
+        _check_solution(arm, solution)
+        limits = solution.limits
+        trajectory = None
+    else:
+        limits = resolve_limits(arm.limits, config.limits, purpose="trajectory")
+        if config.torque_feasible:
+            search = farthest_torque_feasible(with_ball(arm), limits, seed=config.seed)
+            solution, trajectory = search.solution, search.trajectory
+            timings["torque search"] = time.perf_counter() - t0
+        else:
+            solution = optimize(arm, "ktop", limits=LimitOverrides.scaled(1.0, limits), seed=config.seed)
+            trajectory = None
+            timings["optimize"] = time.perf_counter() - t0
+        _check_solution(arm, solution)
+        limits = solution.limits
+    t0 = time.perf_counter()
+    if trajectory is None:
+        trajectory = plan_throw(solution.q, solution.qdot, limits)
+    margins = trajectory.check(limits)
+    timings["plan"] = time.perf_counter() - t0
+    return ThrowPlan(arm=arm.name, solution=solution, limits=limits, trajectory=trajectory, margins=margins,
+                     torque_search=search, timings=timings)
+
+
+def _check_video(video: VideoOptions, model) -> None:
+    check_video_path(video.path)
+    check_video_options(fps=video.fps, width=video.width, height=video.height, slowmo=video.slowmo,
+                        suffix=video.path.suffix)
+    if video.camera is not None:
+        check_camera(model, video.camera)
+
+
+def verdict_of(landing_error: float, margins: LimitMargins, torques: TorqueReport, config: ThrowConfig) -> Verdict:
+    """The checks of a validation (see the module docstring)."""
+    checks = [
+        Check("landing_error", landing_error, config.tolerance, "m", bool(landing_error <= config.tolerance),
+              "distance between the simulated landing and the landing predicted for the planned release state"),
+        Check("trajectory_margin", min(m for m in (margins.position, margins.velocity, margins.acceleration,
+                                                    margins.jerk) if m is not None),
+              0.0, "limit units", bool(margins.ok()),
+              "worst margin of the planned trajectory to its position, velocity, acceleration and jerk limits"),
+    ]
+    if config.torque_feasible and torques.torque_limit is not None:
+        checks.append(Check("torque_ratio", torques.worst_ratio, 1.0, "x limit", bool(torques.within_limits),
+                            "largest simulated motor torque over the actuator's limit"))
+    return Verdict(tuple(checks))
+
+
+def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | None = None,
+        release_offset: int = 0) -> ValidationReport:
+    """Plan (unless ``planned`` is given), simulate and compare one throw of ``arm`` under ``config``;
+    render it when ``config.video`` is set. ``release_offset``: release that many steps after (or
+    before) the planned instant, for tests of the timing.
+
+    Raises ModelError for a model without a ball, grip or motors, InfeasibleError when no throw
+    within the limits reaches the landing plane, SimulationError when the simulation goes unstable,
+    RenderError for video options that cannot work (before any work is done).
+    """
+    scene_arm = with_ball(arm)
+    check_scene(scene_arm, config.timestep, config.integrator)
+    if config.video is not None:
+        _check_video(config.video, scene_arm.model)
+    planned = planned if planned is not None else plan(scene_arm, config)
+    timings = dict(planned.timings)
+    solution = planned.solution
+    t0 = time.perf_counter()
+    rollout = simulate(scene_arm, planned.trajectory, timestep=config.timestep, integrator=config.integrator,
+                       gains=config.gains, release_offset=release_offset)
+    timings["simulate"] = time.perf_counter() - t0
+
+    planned_landing = np.array(solution.landing, dtype=float)
+    decomposition = decompose(planned_landing, rollout, solution.q, solution.qdot)
+    landing = rollout.landing_point
+    landing_error = float(np.linalg.norm(landing - planned_landing))
+    torques = rollout_torques(scene_arm, rollout)
+    verdict = verdict_of(landing_error, planned.margins, torques, config)
+    video = None
+    if config.video is not None:
+        v = config.video
+        last = min(len(rollout.times), rollout.landing_index + 2)
+        video = render_throw(rollout.model, rollout.times[:last], rollout.qpos[:last], v.path,
+                             release_time=rollout.release_time, planned_landing=solution.landing,
+                             simulated_landing=landing, overlay=summary_lines(arm.name, solution.landing, landing),
+                             fps=v.fps, width=v.width, height=v.height, slowmo=v.slowmo, camera=v.camera)
+    return ValidationReport(
+        arm=arm.name, planned=solution, trajectory=planned.trajectory, margins=planned.margins,
+        within_limits=planned.within_limits, rollout=rollout, landing=landing,
+        distance=float(np.linalg.norm(landing)), landing_error=landing_error, decomposition=decomposition,
+        torques=torques, timings=timings, verdict=verdict, tolerance=config.tolerance,
+        torque_scale=planned.torque_scale, video=video)
+
+
+def validate(arm: Arm, accel=None, jerk=None, *, seed: int = 0, velocity=None,
+             solution: ThrowSolution | None = None, timestep: float | None = None,
+             integrator: str | None = None, gains: Gains = Gains(), release_offset: int = 0,
+             config: ThrowConfig | None = None) -> ValidationReport:
+    """Shorthand of :func:`run`: optimise, plan, check, simulate and compare one throw of ``arm``.
+
+    accel [rad/s^2], jerk [rad/s^3], velocity [rad/s]: scalar or per-joint limit overrides (see
+    :func:`simthrow.model.limits.resolve_limits`); seed: of the multi-start KTOP solve; solution: a
+    KTOP solution to validate instead of optimising one (its own limits are used); timestep [s],
+    integrator, gains: of the simulation; ``config`` replaces all of these at once.
+    """
+    if config is None:
+        config = ThrowConfig(limits=LimitOverrides(velocity=velocity, accel=accel, jerk=jerk), seed=seed,
+                             timestep=timestep, integrator=integrator, gains=gains)
+    scene_arm = with_ball(arm)
+    planned = plan(scene_arm, config, solution=solution) if solution is not None else None
+    return run(arm, config, planned=planned, release_offset=release_offset)
