@@ -51,14 +51,12 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import ruckig
 
 from simthrow.errors import InfeasibleError, LimitError, SimthrowError
-from simthrow.model.limits import Limits, displacement, study_eq15_displacement
+from simthrow.model.limits import Limits, displacement
+from simthrow.trajectory._ruckig import VMAX_SLACK as _VMAX_SLACK, velocity_profile
 
 _CLIP_TOL = 1e-9  # [rad] start/end pose excursions beyond a position bound that count as rounding
-_VMAX_SLACK = 1e-9  # relative slack on Ruckig's velocity limit (releases at exactly qdot_max)
-_OK = (ruckig.Result.Working, ruckig.Result.Finished)
 
 
 @dataclass(frozen=True)
@@ -84,47 +82,6 @@ class LimitMargins:
     def to_dict(self) -> dict:
         return {"position": self.position, "velocity": self.velocity,
                 "acceleration": self.acceleration, "jerk": self.jerk}
-
-
-def _one_joint_input(p0: float, v0: float, v1: float, vmax: float, amax: float, jmax: float,
-                     target_position: float | None = None) -> ruckig.InputParameter:
-    """Ruckig input of one joint from (p0, v0, a=0) to (v1, a=0): position free (velocity interface)
-    when ``target_position`` is None, else arriving there (position interface)."""
-    inp = ruckig.InputParameter(1)
-    if target_position is None:
-        inp.control_interface = ruckig.ControlInterface.Velocity
-    else:
-        inp.target_position = [target_position]
-    inp.current_position = [p0]
-    inp.current_velocity = [v0]
-    inp.current_acceleration = [0.0]
-    inp.target_velocity = [v1]
-    inp.target_acceleration = [0.0]
-    inp.max_velocity = [vmax]
-    inp.max_acceleration = [amax]
-    inp.max_jerk = [jmax]
-    return inp
-
-
-def _ruckig_velocity_profile(v0: float, v1: float, vmax: float, amax: float, jmax: float, p0: float):
-    """One-joint time-optimal profile from (p0, v0, a=0) to (v1, a=0), position free.
-
-    Returns (trajectory, pieces) with pieces = (durations, p, v, a, j) per phase, zero-length
-    phases dropped (Ruckig's brake pre-profile included if it has one).
-    """
-    inp = _one_joint_input(p0, v0, v1, vmax, amax, jmax)
-    traj = ruckig.Trajectory(1)
-    try:
-        result = ruckig.Ruckig(1).calculate(inp, traj)
-    except RuntimeError as exc:  # ruckig.RuckigError derives from RuntimeError
-        raise InfeasibleError(f"Ruckig rejected the motion {v0} -> {v1} rad/s: {str(exc).strip().splitlines()[0]}") from None
-    if result not in _OK:
-        raise InfeasibleError(f"Ruckig failed on the motion {v0} -> {v1} rad/s: {result}")
-    prof = traj.profiles[0][0]
-    phases = [(part.t[k], part.p[k], part.v[k], part.a[k], part.j[k])
-              for part, count in ((prof.brake, 2), (prof, 7)) for k in range(count) if part.t[k] > 0.0]
-    columns = np.array(phases, dtype=float).reshape(-1, 5).T  # (5, phases): durations, p, v, a, j
-    return traj, tuple(columns)
 
 
 def _as_state(name: str, value, n: int) -> np.ndarray:
@@ -250,8 +207,8 @@ class ThrowTrajectory:
             if v == 0.0:
                 out[0, :, i] = self.q_release[i]
                 continue
-            tr1, _ = _ruckig_velocity_profile(0.0, v, vmax[i], lim.accel[i], jmax[i], float(self.q_start[i]))
-            tr2, _ = _ruckig_velocity_profile(v, 0.0, vmax[i], lim.accel[i], jmax[i], float(self.q_release[i]))
+            tr1, _ = velocity_profile(0.0, v, vmax[i], lim.accel[i], jmax[i], float(self.q_start[i]))
+            tr2, _ = velocity_profile(v, 0.0, vmax[i], lim.accel[i], jmax[i], float(self.q_release[i]))
             s1 = self.release_time - tr1.duration
             for k, tk in enumerate(ts):
                 if tk < s1:  # resting before this joint's own start
@@ -307,8 +264,8 @@ def plan_throw(q_release, qdot_release, limits: Limits) -> ThrowTrajectory:
             empty = tuple(np.empty(0) for _ in range(5))
             seg1.append(empty); seg2.append(empty)
             continue
-        seg1.append(_ruckig_velocity_profile(0.0, v_r[i], vmax[i], amax[i], jmax[i], q_start[i])[1])
-        seg2.append(_ruckig_velocity_profile(v_r[i], 0.0, vmax[i], amax[i], jmax[i], q_r[i])[1])
+        seg1.append(velocity_profile(0.0, v_r[i], vmax[i], amax[i], jmax[i], q_start[i])[1])
+        seg2.append(velocity_profile(v_r[i], 0.0, vmax[i], amax[i], jmax[i], q_r[i])[1])
     t1 = np.array([s[0].sum() for s in seg1])
     t2 = np.array([s[0].sum() for s in seg2])
     t_r = float(t1.max()) if n else 0.0
@@ -348,62 +305,3 @@ def plan_throw(q_release, qdot_release, limits: Limits) -> ThrowTrajectory:
                            q_release=q_r, qdot_release=v_r, limits=limits,
                            _t0=pad(0, False), _p=pad(1, True), _v=pad(2, True), _a=pad(3, True),
                            _j=pad(4, True))
-
-
-# --- the displacement formula check (spec section 4) --------------------------------------------
-
-def displacement_comparison(v: float, a: float, j: float) -> dict:
-    """Spec displacement vs the study's Eq. 15 vs what Ruckig needs, for speed v [rad/s],
-    acceleration limit a [rad/s^2] and jerk limit j [rad/s^3].
-
-    Keys: ``knee`` (a^2/j, the speed from which the profile reaches the acceleration limit),
-    ``spec`` (:func:`displacement`), ``eq15`` (:func:`study_eq15_displacement`), ``ruckig``
-    (displacement of Ruckig's time-optimal profile from rest to (v, 0), velocity interface),
-    ``t_opt`` (its duration), and for a start at distance eq15 before the release (position
-    interface, target (0, v, 0)): ``eq15_room`` (how far below the release the planned motion
-    reaches, i.e. the room it really needs), ``eq15_backwards`` (how far it first moves backwards
-    past its start), ``eq15_duration``; these three are None when eq15 <= 0 (no start before the
-    release exists) or Ruckig finds no trajectory.
-    """
-    v, a, j = float(v), float(a), float(j)
-    vmax = v * (1.0 + _VMAX_SLACK)
-    tr, _ = _ruckig_velocity_profile(0.0, v, vmax, a, j, 0.0)
-    ruck = float(tr.at_time(tr.duration)[0][0])
-    eq15 = float(study_eq15_displacement(v, a, j))
-    row = {"v": v, "a": a, "j": j, "knee": a * a / j, "spec": float(displacement(v, a, j)),
-           "eq15": eq15, "ruckig": ruck, "t_opt": float(tr.duration),
-           "eq15_room": None, "eq15_backwards": None, "eq15_duration": None}
-    if eq15 > 0.0:
-        inp = _one_joint_input(-eq15, 0.0, v, vmax, a, j, target_position=0.0)
-        t2 = ruckig.Trajectory(1)
-        try:
-            res = ruckig.Ruckig(1).calculate(inp, t2)
-        except RuntimeError:
-            res = None
-        if res in _OK:
-            lowest = float(t2.position_extrema[0].min)
-            row.update(eq15_room=-lowest, eq15_backwards=max(0.0, -eq15 - lowest),
-                       eq15_duration=float(t2.duration))
-    return row
-
-
-DISPLACEMENT_CASES = [(math.pi, 10.0, 100.0), (0.5, 10.0, 100.0), (math.pi, 10.0, 20.0), (0.5, 10.0, 20.0),
-                      (math.pi, 1.0, 100.0), (0.5, 1.0, 100.0), (math.pi, 1.0, 20.0), (0.5, 1.0, 20.0)]
-
-
-def displacement_table(cases=DISPLACEMENT_CASES) -> str:
-    """Markdown table of :func:`displacement_comparison` over ``cases`` of (v, a, j)."""
-
-    def f(x, nd=4):
-        return "-" if x is None else f"{x:.{nd}f}"
-
-    lines = ["| v | a | j | a^2/j | spec dq | Ruckig dq | abs(Ruckig - spec) | Eq. 15 dq | spec - Eq. 15 | room used from Eq. 15 start | "
-             "backwards past start | T opt | T from Eq. 15 start |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for v, a, j in cases:
-        r = displacement_comparison(v, a, j)
-        lines.append(f"| {f(v)} | {a:g} | {j:g} | {f(r['knee'])} | {f(r['spec'])} | {f(r['ruckig'])} | "
-                     f"{abs(r['ruckig'] - r['spec']):.1e} | {f(r['eq15'])} | "
-                     f"{f(r['spec'] - r['eq15'])} | {f(r['eq15_room'])} | {f(r['eq15_backwards'])} | "
-                     f"{f(r['t_opt'])} | {f(r['eq15_duration'])} |")
-    return "\n".join(lines)
