@@ -20,6 +20,9 @@ SUBCOMMANDS = ("rsop", "ktop", "validate", "experiment", "design")
 def build_parser() -> ArgumentParser:
     parser = ArgumentParser(prog="simthrow", description="Maximal-distance robot throwing: optimise, "
                             "plan, simulate and render throws of serial hinge arms.")
+    from simthrow import __version__
+
+    parser.add_argument("--version", action="version", version=f"simthrow {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
     sub.required = True
     for name in SUBCOMMANDS:

@@ -46,8 +46,8 @@ def jerk_limits(text: str):
     return positive_limits(text)
 
 
-def int_at_least(minimum: int):
-    """An argparse type: an integer >= minimum."""
+def int_at_least(minimum: int, maximum: int | None = None, why: str = ""):
+    """An argparse type: an integer >= minimum (and <= maximum, with the reason ``why``)."""
 
     def parse(text: str) -> int:
         try:
@@ -56,10 +56,35 @@ def int_at_least(minimum: int):
             raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
         if x < minimum:
             raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {x}")
+        if maximum is not None and x > maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum:,}{why}, got {x:.3g}" if x > 1e15 else
+                                             f"must be <= {maximum:,}{why}, got {x:,}")
         return x
 
     parse.__name__ = f"int_at_least_{minimum}"
     return parse
+
+
+MAX_TRIALS = 1_000_000
+"""Most trials (or repetitions) one experiment row may run: 11 procedures x 1e6 trials of the study's
+table is already days of computing; the outcome arrays stay below a gigabyte."""
+MAX_JOBS = 1024
+"""Most worker processes an experiment may ask for."""
+MAX_GRID = 100_001
+"""Most grid points of a design study axis."""
+
+trial_count = int_at_least(1, MAX_TRIALS, " (days of computing already)")
+job_count = int_at_least(1, MAX_JOBS)
+grid_count = int_at_least(3, MAX_GRID)
+
+
+def grid_step(text: str) -> float:
+    """The 6R design grid spacing [m]: in [0.005, 0.2] (the feasible L34, L56 range is [0.1, 0.5]; at
+    0.005 m the grid already has about 3,000 feasible designs, each a KTOP solve)."""
+    step = positive_number(text)
+    if not 0.005 <= step <= 0.2:
+        raise argparse.ArgumentTypeError(f"must lie in [0.005, 0.2] m, got {step:g}")
+    return step
 
 
 non_negative_int = int_at_least(0)

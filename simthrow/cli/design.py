@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from simthrow.cli.common import ArgumentParser, CliError
-from simthrow.cli.common import positive_int, positive_number
+from simthrow.cli.common import ArgumentParser
+from simthrow.cli.common import grid_count, grid_step, positive_number
 from simthrow.cli.experiment import _emit, add_run_options, run_settings
 
 
@@ -38,7 +38,7 @@ def add_parser(sub) -> None:
                           "in [0, L], and the optimal L1 for each weight A.")
     rr.add_argument("--weights", type=weight_list, default=[0.0, 0.25, 0.5, 0.75, 1.0], metavar="LIST",
                     help="workspace weights A in [0, 1] (default 0,0.25,0.5,0.75,1)")
-    rr.add_argument("--points", type=positive_int, default=41, metavar="N",
+    rr.add_argument("--points", type=grid_count, default=41, metavar="N",
                     help="grid points of L1 in [0, L] (default 41, at least 3)")
     add_common(rr)
     rr.set_defaults(run=run_rr)
@@ -47,7 +47,7 @@ def add_parser(sub) -> None:
                            description="The 6R design: the KTOP distance over (L34, L56) with L2 = 1 - "
                            "L34 - L56, each >= 0.1 m and none longer than the other two together; the "
                            "optimum from L = 1/3 each.")
-    six.add_argument("--step", type=positive_number, default=0.025, metavar="DL",
+    six.add_argument("--step", type=grid_step, default=0.025, metavar="DL",
                      help="grid spacing of L34 and L56 [m] (default 0.025)")
     add_common(six)
     six.set_defaults(run=run_6r)
@@ -71,8 +71,6 @@ def run_rr(args) -> int:
     from simthrow.experiments import report
     from simthrow.experiments.design import rr_design
 
-    if args.points < 3:
-        raise CliError(f"--points must be >= 3, got {args.points}")
     kw = run_settings(args)
     design = rr_design(weights=args.weights, points=args.points, **_limits(args), **kw)
     written = report.write_rr_design(args.out, design) if args.out else []
@@ -83,8 +81,6 @@ def run_6r(args) -> int:
     from simthrow.experiments import report
     from simthrow.experiments.design import sixr_design
 
-    if args.step > 0.2:
-        raise CliError(f"--step must be at most 0.2 m (the feasible L34, L56 range is [0.1, 0.5]), got {args.step}")
     kw = run_settings(args)
     design = sixr_design(step=args.step, **_limits(args), **kw)
     written = report.write_sixr_design(args.out, design) if args.out else []

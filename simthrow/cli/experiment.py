@@ -10,7 +10,8 @@ from pathlib import Path
 from simthrow.optimize.solve import problem_for
 from simthrow.io import to_json
 from simthrow.optimize.solvers import PROCEDURES, check_procedure
-from simthrow.cli.common import ArgumentParser, CliError, add_arm_options, arm_from_args, non_negative_int, positive_int, positive_limits, positive_number
+from simthrow.cli.common import (ArgumentParser, CliError, add_arm_options, arm_from_args, grid_count, job_count,
+                                 grid_step, non_negative_int, positive_limits, positive_number, trial_count)
 from simthrow.cli.rsop import procedure_name
 
 
@@ -36,7 +37,7 @@ def add_run_options(parser: argparse.ArgumentParser, *, seed: bool = False, json
     from simthrow.experiments.parallel import BACKENDS, default_jobs
 
     group = parser.add_argument_group("running")
-    group.add_argument("--jobs", type=positive_int, default=None, metavar="K",
+    group.add_argument("--jobs", type=job_count, default=None, metavar="K",
                        help=f"worker processes (default: all CPUs, {default_jobs()} here)")
     group.add_argument("--backend", choices=BACKENDS, default="loky",
                        help="joblib backend: loky (this machine), sequential, or dask (a cluster)")
@@ -77,7 +78,7 @@ def add_parser(sub) -> None:
     r = exp.add_parser("rsop", help="Best, Average, Average guess, Success and Time of Opt1..Opt11",
                        description="The RSOP table: trials of each procedure from random guesses.")
     add_arm_options(r)
-    r.add_argument("--trials", type=positive_int, default=1000, metavar="N",
+    r.add_argument("--trials", type=trial_count, default=1000, metavar="N",
                    help="trials per procedure (default 1000, as in the study)")
     r.add_argument("--procedures", type=procedure_list, metavar="LIST", default=list(PROCEDURES),
                    help="comma-separated procedures (default opt1,...,opt11)")
@@ -88,7 +89,7 @@ def add_parser(sub) -> None:
                        description="The KTOP sweep: for each acceleration limit (the same on every "
                        "joint), Best, Average, RSOP guess, Success and Time of a procedure's trials.")
     add_arm_options(k)
-    k.add_argument("--trials", type=positive_int, default=1000, metavar="N",
+    k.add_argument("--trials", type=trial_count, default=1000, metavar="N",
                    help="trials per acceleration limit (default 1000)")
     k.add_argument("--accels", type=positive_list, metavar="LIST", default=None,
                    help="acceleration limits [rad/s^2] (default 10,5,2.5,1.5,1,0.75,0.5)")
@@ -102,7 +103,7 @@ def add_parser(sub) -> None:
                        description="Compare the study's best-of-N strategy (Opt9 N times) with the "
                        "multi-start solve and scipy's differential evolution on success and time.")
     add_arm_options(g)
-    g.add_argument("--repeats", type=positive_int, default=100, metavar="R",
+    g.add_argument("--repeats", type=trial_count, default=100, metavar="R",
                    help="independent repetitions per strategy (default 100)")
     g.add_argument("--best-of", type=positive_list, metavar="LIST", default=[1, 3, 10, 30],
                    help="N of the best-of-N strategies (default 1,3,10,30)")
@@ -121,14 +122,14 @@ def add_parser(sub) -> None:
                        description="Run everything on the results page (RSOP tables and KTOP sweeps "
                        "of the three arms, the design studies, the pendulum, the global comparison) "
                        "and write it into --out; with --page, also the results page.")
-    a.add_argument("--trials", type=positive_int, default=1000, metavar="N", help="trials per row (default 1000)")
-    a.add_argument("--repeats", type=positive_int, default=100, metavar="R",
+    a.add_argument("--trials", type=trial_count, default=1000, metavar="N", help="trials per row (default 1000)")
+    a.add_argument("--repeats", type=trial_count, default=100, metavar="R",
                    help="repetitions per strategy of the global comparison (default 100)")
     a.add_argument("--jerk", type=positive_number, default=10.0, metavar="J",
                    help="jerk limit [rad/s^3] of the jerk-limited sweep (default 10)")
-    a.add_argument("--rr-points", type=positive_int, default=41, metavar="N",
+    a.add_argument("--rr-points", type=grid_count, default=41, metavar="N",
                    help="grid points of L1 in the RR design (default 41)")
-    a.add_argument("--6r-step", dest="sixr_step", type=positive_number, default=0.025, metavar="DL",
+    a.add_argument("--6r-step", dest="sixr_step", type=grid_step, default=0.025, metavar="DL",
                    help="grid spacing [m] of the 6R design (default 0.025)")
     a.add_argument("--page", type=Path, metavar="FILE", help="write the results page (markdown) here")
     add_run_options(a, seed=True)
@@ -209,13 +210,9 @@ def run_all(args) -> int:
         raise CliError("experiment all needs --out DIR")
     kw = run_settings(args)
     if args.page is not None:
-        from simthrow.experiments.report import prepare_out_dir
+        from simthrow.experiments.report import check_out_file
 
-        prepare_out_dir(args.page.parent)
-    if args.rr_points < 3:
-        raise CliError(f"--rr-points must be >= 3, got {args.rr_points}")
-    if args.sixr_step > 0.2:
-        raise CliError(f"--6r-step must be at most 0.2 m, got {args.sixr_step}")
+        check_out_file(args.page, "results page")
     suite(args.out, args.page, trials=args.trials, repeats=args.repeats, jerk=args.jerk, seed=args.seed,
           design_points=args.rr_points, design_step=args.sixr_step, **kw)
     print(f"wrote the results into {args.out}" + (f" and the page {args.page}" if args.page else ""))

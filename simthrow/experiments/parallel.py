@@ -76,8 +76,8 @@ def backend_context(backend: str = "loky", scheduler: str | None = None):
     if scheduler is not None:
         try:
             client = distributed.Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            raise SimthrowError(f"cannot reach the dask scheduler at {scheduler!r}: {exc}") from None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SimthrowError(f"cannot reach the dask scheduler at {scheduler!r}: {' '.join(str(exc).split())}") from None
         try:
             with joblib.parallel_config(backend="dask"):
                 yield -1

@@ -23,15 +23,33 @@ from simthrow.io import atomic_write, to_json
 
 
 def prepare_out_dir(path: str | Path) -> Path:
-    """Create ``path`` (and parents) if needed and check that files can be written there."""
+    """Check, before any work, that files can be written into the folder ``path``: it is a writable
+    folder, or it does not exist yet and its nearest existing ancestor is a writable folder (tested
+    with a probe file). Nothing is created: the folder appears with the first result written into it
+    (:func:`write_record`), so a run that fails leaves no empty folder behind."""
     path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise SimthrowError(f"output folder {str(path)!r} is a file")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise SimthrowError(f"cannot create output folder {str(path)!r}: {str(existing)!r} is a file")
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=path)
+        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=existing)
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
         raise SimthrowError(f"cannot write to output folder {str(path)!r}: {exc.strerror or exc}") from None
+    return path
+
+
+def check_out_file(path: str | Path, what: str = "output file") -> Path:
+    """Check, before any work, that the file ``path`` can be written: not a folder, in a writable folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise SimthrowError(f"{what} {str(path)!r} is a folder; give a file name")
+    prepare_out_dir(path.parent if str(path.parent) else Path("."))
     return path
 
 
@@ -290,6 +308,7 @@ def write_record(out_dir: Path, stem: str, record, table: Table | None = None, p
     """Write ``stem.json`` (the record), ``stem.csv`` and ``stem.md`` (the table), ``stem.png``;
     ``extra_tables`` maps a suffix to another table written as ``stem_suffix.csv``. Returns the paths."""
     out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     written = []
 
     def put(name, data):

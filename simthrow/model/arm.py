@@ -62,6 +62,8 @@ def compile_spec(spec: mujoco.MjSpec, what: str) -> mujoco.MjModel:
 def load_spec(path: str | Path) -> mujoco.MjSpec:
     """Parse an MJCF file into an MjSpec; a missing or malformed file becomes a one-line ModelError."""
     path = Path(path)
+    if path.is_dir():
+        raise ModelError(f"model {str(path)!r} is a folder; give the path of an MJCF (.xml) file")
     if not path.is_file():
         raise ModelError(f"model file {str(path)!r} does not exist")
     try:

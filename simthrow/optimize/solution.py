@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 
 from simthrow.io import jsonable, to_json
 from simthrow.model.limits import Limits

@@ -36,6 +36,10 @@ DEFAULT_TOLERANCE = 1e-3
 within 0.03 mm of the prediction at RK4 1 ms (docs/validation.md), so 1 mm leaves a factor of 30 for
 other arms and settings while still catching anything a user would notice on the floor."""
 
+MIN_TIMESTEP = 1e-5
+"""[s] Smallest simulation timestep accepted: a throw of a few seconds is then a few hundred thousand
+steps; below it a run takes hours and rounding, not the step, limits the accuracy."""
+
 MAX_TIMESTEP = 0.005
 """[s] Largest simulation timestep accepted. The feedback runs at 60 rad/s: its discrete-time
 behaviour stays close to the continuous design only while frequency x timestep is well below 1 (0.3
@@ -83,6 +87,9 @@ class ThrowConfig:
             h = float(self.timestep)
             if not (math.isfinite(h) and h > 0):
                 raise InputError(f"timestep must be positive, got {self.timestep}")
+            if h < MIN_TIMESTEP:
+                raise InputError(f"timestep {h:g} s is below {MIN_TIMESTEP:g} s: the run would take hours and "
+                                 "gain no accuracy")
             if h > MAX_TIMESTEP:
                 raise InputError(f"timestep {h:g} s is above {MAX_TIMESTEP:g} s: the 60 rad/s feedback and the "
                                  "grip weld are not resolved at such steps (see docs/validation.md)")

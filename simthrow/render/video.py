@@ -53,6 +53,12 @@ DEFAULT_WIDTH = 640
 DEFAULT_HEIGHT = 480
 MAX_SIZE = 4096
 """Largest frame width or height [pixels]."""
+MAX_FPS = 1000.0
+"""Largest video frame rate [frames/s] (high-speed cameras film throws at 1000)."""
+MAX_SLOWMO = 1000.0
+"""Largest slow-motion factor (a 1 s throw becomes a 17 min video)."""
+MAX_FRAMES = 100_000
+"""Most frames one video may have (about an hour at 30 frame/s): refused before any rendering."""
 
 PLANNED_RGBA = (0.15, 0.45, 1.0, 1.0)
 SIMULATED_RGBA = (1.0, 0.8, 0.05, 1.0)
@@ -150,9 +156,11 @@ def check_video_options(*, fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH,
                         slowmo: float = 1.0, tail: float = 0.5, suffix: str = ".mp4") -> None:
     """Raise RenderError for a non-positive frame rate or slow-motion factor, a negative tail, or a
     frame size that is not a positive integer up to MAX_SIZE (even, for MP4's 4:2:0 colour)."""
-    for name, value in (("frame rate", fps), ("slow-motion factor", slowmo)):
+    for name, value, top in (("frame rate", fps, MAX_FPS), ("slow-motion factor", slowmo, MAX_SLOWMO)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise RenderError(f"{name} must be a positive number, got {value!r}")
+        if value > top:
+            raise RenderError(f"{name} {value:g} is above {top:g}")
     if not (isinstance(tail, (int, float)) and math.isfinite(tail) and tail >= 0):
         raise RenderError(f"hold after landing must be >= 0 s, got {tail!r}")
     for name, value in (("width", width), ("height", height)):
@@ -196,8 +204,11 @@ def _ffmpeg() -> str:
 
 def frame_count(duration: float, fps: float, slowmo: float = 1.0, tail: float = 0.5) -> int:
     """Frames of a video of a rollout spanning ``duration`` simulated seconds:
-    ``max(1, round(fps * (slowmo * duration + tail)))``."""
-    return max(1, int(round(fps * (slowmo * duration + tail))))
+    ``max(1, round(fps * (slowmo * duration + tail)))``; RenderError above :data:`MAX_FRAMES`."""
+    frames = fps * (slowmo * duration + tail)
+    if not frames <= MAX_FRAMES:
+        raise RenderError(f"the video would have {frames:.3g} frames, more than {MAX_FRAMES:,}: lower --fps or --slowmo")
+    return max(1, int(round(frames)))
 
 
 def frame_times(t_start: float, t_end: float, fps: float, slowmo: float = 1.0, tail: float = 0.5) -> np.ndarray:

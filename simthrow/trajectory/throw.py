@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from simthrow.errors import InfeasibleError, LimitError, SimthrowError
+from simthrow.errors import LimitError, SimthrowError
 from simthrow.model.limits import Limits, displacement
 from simthrow.trajectory._ruckig import VMAX_SLACK as _VMAX_SLACK, velocity_profile
 
