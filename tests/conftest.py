@@ -7,7 +7,7 @@ import pytest
 
 from simthrow.model.arm import Arm
 
-ARMS = ("rr", "rrr", "6r")
+from helpers import ARMS
 
 
 @pytest.fixture(scope="session")

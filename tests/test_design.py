@@ -131,7 +131,7 @@ def test_design_6r_writes_outputs(tmp_path, capsys):
     (["design", "rr", "--weights", "a"], "not a number"),
     (["design", "rr", "--points", "2"], ">= 3"),
     (["design", "6r", "--step", "0"], "positive"),
-    (["design", "6r", "--step", "0.3"], "at most 0.2"),
+    (["design", "6r", "--step", "0.3"], "[0.005, 0.2]"),
     (["design", "6r", "--accel", "-1"], "positive"),
     (["design", "7r"], "invalid choice"),
 ])

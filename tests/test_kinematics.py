@@ -8,7 +8,7 @@ from simthrow.errors import ModelError
 from simthrow.model.kinematics import SerialChain
 from simthrow.optimize.problems import ThrowProblem
 
-from conftest import ARMS
+from helpers import ARMS
 
 
 def mujoco_reference(model, chain, q, qdot):
@@ -45,6 +45,20 @@ def test_kinematics_match_mujoco_on_random_poses(arms, name, rng):
         np.testing.assert_allclose(p[i], pos, atol=1e-10, rtol=0)
         # d(J qdot)/dq equals dJ/dt along qdot (the position Hessian is symmetric): MuJoCo's mj_jacDot.
         np.testing.assert_allclose(st.dvel_dq[i], jdot, atol=1e-10, rtol=0)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_position_and_jacobian_of_poses_alone_match_mujoco(arms, name, rng):
+    """SerialChain.position and .jacobian (no speeds) are the same kinematics as mj_jacSite."""
+    arm = arms[name]
+    q = rng.uniform(arm.limits.q_min, arm.limits.q_max, (20, arm.n))
+    jac = arm.chain.jacobian(q)
+    pos = arm.chain.position(q)
+    assert jac.shape == (20, 3, arm.n) and pos.shape == (20, 3)
+    for i in range(len(q)):
+        ref_pos, _, ref_jac, _ = mujoco_reference(arm.model, arm.chain, q[i], np.zeros(arm.n))
+        np.testing.assert_allclose(jac[i], ref_jac, atol=1e-10, rtol=0)
+        np.testing.assert_allclose(pos[i], ref_pos, atol=1e-10, rtol=0)
 
 
 @pytest.mark.parametrize("name", ARMS)

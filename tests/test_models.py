@@ -8,7 +8,7 @@ import pytest
 
 from simthrow.model.arm import Arm, builtin_model_path
 
-from conftest import ARMS
+from helpers import ARMS
 
 DEG = math.pi / 180
 

@@ -7,7 +7,7 @@ from simthrow.errors import LimitError
 from simthrow.optimize.solve import problem_for
 from simthrow.optimize.problems import ThrowProblem
 
-from conftest import ARMS
+from helpers import ARMS
 
 
 def fd_gradient(fun, x, h=1e-6):

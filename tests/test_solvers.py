@@ -7,7 +7,7 @@ from scipy.optimize import differential_evolution
 from simthrow.optimize.solve import optimize, problem_for
 from simthrow.optimize.solvers import PROCEDURES, check_procedure, run_procedure, solve
 
-from conftest import ARMS
+from helpers import ARMS
 
 SWEEP = (10, 5, 2.5, 1.5, 1.0, 0.75, 0.5)
 
@@ -178,3 +178,31 @@ def test_rrr_and_6r_rsop_match_differential_evolution(arms, rsop, name):
                                  updating="deferred")
     assert -res.fun <= rsop[name].distance * (1 + 1e-9)
     assert -res.fun == pytest.approx(rsop[name].distance, rel=1e-4)
+
+
+def test_the_multistart_solve_never_returns_an_infeasible_local_result(arms, monkeypatch):
+    """A local solve can end outside the KTOP constraints with a larger objective than any feasible
+    point; the multi-start solve must drop it. One local solve is made to end on such a point."""
+    import dataclasses
+
+    from simthrow.optimize import solvers
+
+    prob = problem_for(arms["rr"], "ktop", accel=1.0)
+    honest = solvers.solve_local
+    calls = []
+
+    def one_bad(problem, x0, **kw):
+        res = honest(problem, x0, **kw)
+        calls.append(res)
+        if len(calls) == 1:  # full speed at mid-range: far beyond the room the displacement needs
+            x = np.concatenate([0.5 * (problem.lower + problem.upper)[: problem.n], problem.limits.velocity])
+            assert problem.violation(x)[0] > 1e-3
+            return dataclasses.replace(res, x=x, f=float(problem.value(x)[0]) + 100.0)
+        return res
+
+    monkeypatch.setattr(solvers, "solve_local", one_bad)
+    best = solvers.solve(prob, seed=0)
+    assert len(calls) > 1
+    assert prob.violation(best.x)[0] <= solvers.FEASIBILITY_TOL
+    feasible = [c.f for c in calls[1:] if prob.violation(c.x)[0] <= solvers.FEASIBILITY_TOL]
+    assert best.f == max(feasible)

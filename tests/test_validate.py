@@ -197,3 +197,21 @@ def test_a_solution_that_never_lands_is_refused_before_planning():
     dud = dataclasses.replace(sol, valid=False, distance=0.0, landing=None, flight_time=None)
     with pytest.raises(InfeasibleError, match="reaches the landing plane"):
         validate(arm, solution=dud)
+
+
+def test_a_trajectory_that_breaks_a_limit_fails_the_verdict():
+    """A release above the speed limit is planned all the same (Ruckig reaches it) but its velocity
+    margin is negative: the report must say so and the validation must not pass, however well the
+    ball then lands."""
+    import dataclasses
+
+    arm = Arm.builtin("rr")
+    sol = optimize(arm, "ktop", accel=10.0, jerk=100.0)
+    slower = sol.limits.with_(velocity=np.abs(np.asarray(sol.qdot)) * 0.9)
+    rep = validate(arm, solution=dataclasses.replace(sol, limits=slower))
+    assert rep.margins.velocity < -0.1
+    assert rep.within_limits is False and rep.passed is False
+    assert rep.landing_error < rep.tolerance  # the landing itself is fine
+    failed = [c.name for c in rep.verdict.failed()]
+    assert failed == ["trajectory_margin"]
+    assert rep.to_dict()["passed"] is False and rep.to_dict()["trajectory"]["within_limits"] is False

@@ -34,7 +34,7 @@ def prepare_out_dir(path: str | Path) -> Path:
     while not existing.exists():
         existing = existing.parent
     if not existing.is_dir():
-        raise SimthrowError(f"cannot create output folder {str(path)!r}: {str(existing)!r} is a file")
+        raise SimthrowError(f"cannot write to output folder {str(path)!r}: {str(existing)!r} is a file")
     try:
         fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=existing)
         os.close(fd)
