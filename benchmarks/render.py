@@ -28,6 +28,7 @@ import mujoco
 from simthrow.model.arm import Arm
 from simthrow.flight.vacuum import G, flight_time, landing_point
 from simthrow.model.limits import Limits
+from simthrow.model.scene import build_scene
 from simthrow.render.video import render_throw
 from simthrow.trajectory.throw import plan_throw
 
@@ -44,7 +45,7 @@ RELEASE_STATES = {
 def kinematic_throw(arm: Arm, q_release, qdot_release, accel: float = 10.0, dt: float = 1e-3):
     """(times (T,), qpos (T, nq), release_time, landing (x, y)) of a throw of ``arm``'s model: arm
     on its trajectory, ball on the site until release, then on the parabola down to z = 0."""
-    model = arm.model
+    model = build_scene(arm).model
     limits = Limits(q_min=arm.limits.q_min, q_max=arm.limits.q_max, velocity=arm.limits.velocity,
                     accel=np.full(arm.n, accel), jerk=None)
     traj = plan_throw(q_release, qdot_release, limits)
@@ -96,16 +97,17 @@ def main(argv=None) -> int:
 
     arm = Arm.builtin(args.arm)
     times, qpos, t_release, landing = kinematic_throw(arm, *RELEASE_STATES[args.arm])
+    model = build_scene(arm).model
     results = []
     with tempfile.TemporaryDirectory() as folder:
         # Warm-up: imports, font loading and the first EGL context are not part of the measurement.
-        render_throw(arm.model, times[:2], qpos[:2], os.path.join(folder, "warmup.mp4"), width=64, height=48, tail=0)
+        render_throw(model, times[:2], qpos[:2], os.path.join(folder, "warmup.mp4"), width=64, height=48, tail=0)
         for width, height in sizes:
             path = os.path.join(folder, f"throw_{width}x{height}.mp4")
             wall = float("inf")
             for _ in range(max(1, args.repeat)):
                 start = time.perf_counter()
-                info = render_throw(arm.model, times, qpos, path, release_time=t_release, planned_landing=landing,
+                info = render_throw(model, times, qpos, path, release_time=t_release, planned_landing=landing,
                                     simulated_landing=landing, overlay=[f"arm {args.arm}"], fps=args.fps,
                                     width=width, height=height, slowmo=args.slowmo)
                 wall = min(wall, time.perf_counter() - start)

@@ -3,6 +3,9 @@
     Franka Emika Panda (FER), 7 hinge joints, bare flange (no hand), simple geometry (no meshes),
     no contacts.
 
+    The arm only: simthrow.model.scene.build_scene adds the ball, its grip, a floor, a light and a
+    camera; scene_panda.xml writes that scene for the viewer.
+
     Kinematics: Franka's published DH parameters, Craig (modified DH) convention (Franka Control
     Interface documentation, "Robot and interface specifications"), one body per Craig frame:
       joint  a [m]    d [m]  alpha [rad]
@@ -61,24 +64,12 @@
     </default>
   </default>
 
-  <visual>
-    <headlight diffuse="0.5 0.5 0.5" ambient="0.3 0.3 0.3"/>
-  </visual>
-
   <asset>
-    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
-        width="512" height="512"/>
-    <material name="grid" texture="grid" texrepeat="4 4" reflectance="0.1"/>
     <material name="white" specular="0.5" shininess="0.25" rgba="0.9 0.92 0.93 1"/>
     <material name="black" specular="0.5" shininess="0.25" rgba="0.25 0.25 0.25 1"/>
   </asset>
 
   <worldbody>
-    <light name="top" pos="0 -1 3" dir="0 0.3 -1"/>
-    <camera name="side" pos="0 -2.4 1.1" xyaxes="1 0 0 0 0.25 1"/>
-    <geom name="floor" type="plane" size="3 3 0.05" material="grid"/>
-
     <body name="base_link" childclass="link">
       <!-- Franka link 0. Not identified by Gaz et al. (it does not move); 1.938 kg makes the total
         18.0 kg, the arm weight in the Panda datasheet. Inertia: solid cylinder r = 0.08 m,

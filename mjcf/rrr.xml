@@ -7,22 +7,21 @@
   Shoulder->elbow 0.5 m, elbow->ball 0.6 m. With joint 1 locked this is the RR arm.
 
   Masses (plausible; the study is purely kinematic): yawing base with post 1.0 kg, upper arm 2.0 kg,
-  forearm 1.5 kg, capsules whose inertias the compiler derives from shape and mass. The ball is a
-  0.1 kg sphere of radius 0.03 m.
+  forearm 1.5 kg, capsules whose inertias the compiler derives from shape and mass.
 
-  Contacts: none (contype = conaffinity = 0 everywhere); the floor is for viewing only, and the landing
-  is measured as the ball centre crossing z = 0.
+  Contacts: none (contype = conaffinity = 0 on every geom). The arm swings below the base plane
+  during the wind-up, and the landing is measured as the ball centre crossing z = 0.
+
+  This file is the arm only, as mujoco_menagerie keeps a robot apart from its scene: the thrown ball
+  (a free 0.1 kg sphere of radius 0.03 m on ball_site), its weld "grip", the floor, a light and a
+  camera are added by simthrow.model.scene.build_scene, and written out for the viewer in
+  scene_rrr.xml (python -m mujoco.viewer --mjcf=mjcf/scene_rrr.xml).
 -->
 <mujoco model="rrr">
   <compiler angle="radian" autolimits="true"/>
 
   <!-- RK4 integrates the free flight (constant acceleration) exactly; 1 ms steps. -->
   <option timestep="0.001" integrator="RK4" gravity="0 0 -9.81"/>
-
-  <visual>
-    <global offwidth="1920" offheight="1080"/>
-    <quality shadowsize="2048"/>
-  </visual>
 
   <default>
     <geom contype="0" conaffinity="0"/>
@@ -33,22 +32,12 @@
     </default>
   </default>
 
-  <asset>
-    <texture name="grid" type="2d" builtin="checker" width="512" height="512" rgb1="0.25 0.3 0.35"
-      rgb2="0.3 0.35 0.4"/>
-    <material name="grid" texture="grid" texrepeat="10 10" reflectance="0" rgba="1 1 1 0.6"/>
-    <material name="ball" rgba="0.9 0.1 0.1 1"/>
-  </asset>
-
   <custom>
     <!-- Joint speed limits [rad/s], one per chain joint in order: pi rad/s (180 deg/s), spec section 2. -->
     <numeric name="velocity_limit" data="3.141592653589793 3.141592653589793 3.141592653589793"/>
   </custom>
 
   <worldbody>
-    <light name="sun" pos="1 -2 6" dir="-0.1 0.3 -1" directional="true"/>
-    <geom name="floor" type="plane" size="6 6 0.05" material="grid"/>
-    <camera name="side" pos="1.5 -8.5 0.6" xyaxes="1 0 0 0 0 1" fovy="45"/>
     <body name="base_link" childclass="rrr">
       <joint name="base_joint" axis="0 0 1" range="-6.283185307179586 6.283185307179586"/>
       <geom name="post" type="cylinder" fromto="0 0 0 0 0 0.1" size="0.04" mass="1" rgba="0.3 0.3 0.3 1"/>
@@ -63,22 +52,7 @@
         </body>
       </body>
     </body>
-    <!-- The thrown ball, starting at ball_site at q = 0; the weld below holds it until release. -->
-    <body name="ball" pos="0 0 -1.0">
-      <freejoint name="ball_joint"/>
-      <geom name="ball" type="sphere" size="0.03" mass="0.1" material="ball"/>
-    </body>
   </worldbody>
-
-  <equality>
-    <!-- Relative pose taken from the reference configuration: ball centre on ball_site.
-      Grip stiffness (measured in docs/validation.md): solimp 0.9999 (MuJoCo's largest impedance; the
-      default 0.9 lets the ball sag and lag the site by tens of micrometres and about 1 mm/s at the
-      release) with solref timeconst 0.004 s = 4 timesteps, so that RK4 resolves the weld's own
-      dynamics: at 2 timesteps the ball's velocity at step boundaries carries a spurious ~0.1 mm/s. -->
-    <weld name="grip" body1="forearm_link" body2="ball" solref="0.004 1"
-      solimp="0.9999 0.9999 0.001 0.5 2"/>
-  </equality>
 
   <actuator>
     <motor name="base_joint" joint="base_joint" class="rrr"/>
@@ -87,6 +61,6 @@
   </actuator>
 
   <keyframe>
-    <key name="home" qpos="0 0 0  0 0 -1.0 1 0 0 0"/>
+    <key name="home" qpos="0 0 0"/>
   </keyframe>
 </mujoco>

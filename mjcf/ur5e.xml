@@ -2,6 +2,9 @@
   <!--
     Universal Robots UR5e, 6 hinge joints, simple geometry (no meshes), no contacts.
 
+    The arm only: simthrow.model.scene.build_scene adds the ball, its grip, a floor, a light and a
+    camera; scene_ur5e.xml writes that scene for the viewer.
+
     Kinematics: UR's published DH parameters for the UR5e ("DH Parameters for calculations of
     kinematics and dynamics", Universal Robots support article):
       d1 = 0.1625, a2 = -0.425, a3 = -0.3922, d4 = 0.1333, d5 = 0.0997, d6 = 0.0996 [m],
@@ -60,25 +63,13 @@
     </default>
   </default>
 
-  <visual>
-    <headlight diffuse="0.5 0.5 0.5" ambient="0.3 0.3 0.3"/>
-  </visual>
-
   <asset>
-    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
-        width="512" height="512"/>
-    <material name="grid" texture="grid" texrepeat="4 4" reflectance="0.1"/>
     <material name="black" specular="0.5" shininess="0.25" rgba="0.033 0.033 0.033 1"/>
     <material name="linkgray" specular="0.5" shininess="0.25" rgba="0.82 0.82 0.82 1"/>
     <material name="urblue" specular="0.5" shininess="0.25" rgba="0.49 0.678 0.8 1"/>
   </asset>
 
   <worldbody>
-    <light name="top" pos="0 -1 3" dir="0 0.3 -1"/>
-    <camera name="side" pos="0 -2.2 1" xyaxes="1 0 0 0 0.25 1"/>
-    <geom name="floor" type="plane" size="3 3 0.05" material="grid"/>
-
     <!-- quat: pi about z, so that the menagerie body frames below give UR's base frame as world. -->
     <body name="base_link" quat="0 0 0 1" childclass="link">
       <!-- Not part of the DH table; 2.9 kg makes the total 20.6 kg, the UR5e datasheet weight.

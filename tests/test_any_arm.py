@@ -157,9 +157,9 @@ def test_limits_option_replaces_the_side_file(user_rr, tmp_path, capsys):
 
 
 def test_a_model_with_its_own_ball_but_no_motors_gets_motors(tmp_path, capsys):
-    from simthrow.model.arm import builtin_model_path, load_spec
+    from simthrow.model.arm import load_spec, mjcf_dir
 
-    spec = load_spec(builtin_model_path("rr"))
+    spec = load_spec(mjcf_dir() / "scene_rr.xml")  # the RR arm with its ball, grip and floor
     for act in list(spec.actuators):
         spec.delete(act)
     path = tmp_path / "rr_no_motors.xml"
@@ -169,3 +169,28 @@ def test_a_model_with_its_own_ball_but_no_motors_gets_motors(tmp_path, capsys):
     assert obj["landing_error"] < 1e-3
     # the same throw to within micrometres (the XML round trip rounds some numbers)
     np.testing.assert_allclose(obj["simulated"]["landing"], ref["simulated"]["landing"], atol=2e-5)
+
+
+def test_a_users_own_ball_and_grip_are_validated_as_they_are(capsys):
+    """A model with a ball body and a grip weld (here the shipped RR scene file) is simulated with
+    its own ball and grip, and throws exactly like the arm that simthrow makes into a scene."""
+    from simthrow.model.arm import mjcf_dir
+
+    path = str(mjcf_dir() / "scene_rr.xml")
+    mine = run_json(capsys, ["validate", "--model", path, "--site", "ball_site", "--json"])
+    ref = run_json(capsys, ["validate", "--arm", "rr", "--json"])
+    assert mine["simulated"]["landing"] == ref["simulated"]["landing"]
+    assert mine["landing_error"] == ref["landing_error"]
+
+
+def test_another_timestep_gives_a_user_arm_a_grip_of_four_of_those_steps(user_rr):
+    """The grip's time constant is derived after --timestep is applied (4 steps, at least 4 ms):
+    at 2 ms a user's arm gets an 8 ms grip, not the two-step 4 ms grip of the model's own 1 ms."""
+    arm = Arm.from_file(user_rr)
+    base = validate(arm)
+    coarse = validate(arm, timestep=0.002, solution=base.planned)
+    for rep, timeconst in ((base, 0.004), (coarse, 0.008)):
+        m = rep.rollout.model
+        assert m.opt.timestep == timeconst / 4
+        assert m.eq_solref[m.equality("grip").id, 0] == pytest.approx(timeconst)
+    assert coarse.landing_error < 1e-3

@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 
 from simthrow.cli import main
+from simthrow.model.scene import build_scene
 from simthrow.experiments.design import ktop_distance, rr_arm, rr_design, rr_workspace, sixr_arm, sixr_design, sixr_feasible
 
 SHOULDER = 0.1
 
 
 def _ball_on_site(arm):
-    model = arm.model
+    model = build_scene(arm).model  # the design's throwing scene puts the ball on the moved site
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     mujoco.mj_forward(model, data)

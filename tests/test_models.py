@@ -1,4 +1,5 @@
-"""The MJCF models: they compile cleanly, follow the spec's geometry and carry a weldable free ball."""
+"""The MJCF models: every shipped arm's scene steps cleanly under noisy controls, and the study arms
+follow the spec's geometry and limits."""
 
 import math
 
@@ -6,40 +7,68 @@ import mujoco
 import numpy as np
 import pytest
 
-from simthrow.model.arm import Arm, builtin_model_path
+from simthrow.model.arm import Arm, mjcf_dir, shipped_arms
+from simthrow.model.motors import chain_motors, torque_limits
+from simthrow.model.scene import build_scene
 
 from conftest import ARMS
 
 DEG = math.pi / 180
 
 
-@pytest.mark.parametrize("name", ARMS)
-def test_model_steps_with_noisy_controls_without_warnings(name):
-    model = mujoco.MjModel.from_xml_path(str(builtin_model_path(name)))
+def _scenes():
+    """Every shipped arm's throwing scene, as the viewer opens it (mjcf/scene_<arm>.xml) and as
+    simthrow builds it (build_scene), by test id."""
+    out = {}
+    for name in shipped_arms():
+        out[f"{name}-file"] = (name, "file")
+        out[f"{name}-code"] = (name, "code")
+    return out
+
+
+SCENES = _scenes()
+
+
+def _load(name: str, how: str) -> mujoco.MjModel:
+    if how == "file":
+        return mujoco.MjModel.from_xml_path(str(mjcf_dir() / f"scene_{name}.xml"))
+    return build_scene(Arm.builtin(name)).model
+
+
+@pytest.mark.parametrize("key", list(SCENES))
+@pytest.mark.parametrize("start", ["qpos0", "home"])
+def test_scene_steps_with_noisy_controls_without_warnings(key, start):
+    """Menagerie's model test: 500 steps with random motor torques (normal, standard deviation a
+    fifth of the joint's torque limit, or 2 N m where the model gives none), the ball held by the
+    grip; MuJoCo must raise no warning of any kind and the state must stay finite."""
+    name, how = SCENES[key]
+    model = _load(name, how)
     data = mujoco.MjData(model)
+    if start == "home":
+        mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    arm = Arm.builtin(name)
+    limits = torque_limits(arm.model, arm.chain)
+    scale = np.full(model.nu, 2.0)
+    if limits is not None:
+        ids = chain_motors(model, arm.chain).ids
+        scale[ids] = np.where(np.isfinite(limits), 0.2 * limits, 2.0)
     rng = np.random.default_rng(0)
     for _ in range(500):
-        data.ctrl[:] = rng.normal(0, 2.0, model.nu)
+        data.ctrl[:] = rng.normal(0.0, scale)
         mujoco.mj_step(model, data)
-    assert data.warning.number.sum() == 0
-    assert np.all(np.isfinite(data.qpos))
+        assert not data.warning.number.any(), [mujoco.mjtWarning(i).name for i in np.flatnonzero(data.warning.number)]
+    assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+    assert data.eq_active[model.equality("grip").id]  # the grip held the ball all along
+    ball = model.body("ball").id
+    np.testing.assert_allclose(data.xpos[ball], data.site_xpos[arm.chain.site_id], atol=1e-3)
 
 
 @pytest.mark.parametrize("name", ARMS)
-def test_ball_sits_on_the_site_and_nothing_collides(name):
-    arm = Arm.builtin(name)
-    m = arm.model
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    ball = m.body("ball")
-    np.testing.assert_allclose(d.xpos[ball.id], d.site_xpos[arm.chain.site_id], atol=1e-12)
-    np.testing.assert_allclose(d.site_xpos[arm.chain.site_id], [0, 0, -1.0], atol=1e-12)  # hanging: 0.1 - 1.1
-    assert m.jnt_type[m.body_jntadr[ball.id]] == mujoco.mjtJoint.mjJNT_FREE
-    assert m.geom_size[m.body_geomadr[ball.id], 0] == pytest.approx(0.03)
-    weld = m.equality("grip")
-    assert m.eq_type[weld.id] == mujoco.mjtEq.mjEQ_WELD
-    assert np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
-    assert d.ncon == 0
+def test_study_arms_hang_with_the_site_at_minus_one_metre(arms, name):
+    arm = arms[name]
+    d = mujoco.MjData(arm.model)
+    mujoco.mj_kinematics(arm.model, d)
+    np.testing.assert_allclose(d.site_xpos[arm.chain.site_id], [0, 0, -1.0], atol=1e-12)  # 0.1 - 1.1
 
 
 def test_limits_follow_the_spec(arms):

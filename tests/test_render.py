@@ -20,6 +20,7 @@ import simthrow.render.overlay
 import simthrow.render.video as render
 from simthrow.cli.video import add_video_options, video_kwargs, video_path
 from simthrow.errors import SimthrowError
+from simthrow.model.scene import build_scene
 from simthrow.render.camera import CameraView, fit_camera
 from simthrow.render.overlay import summary_lines
 from simthrow.render.video import RenderError, RenderInfo, check_video_options, check_video_path, frame_count, frame_times, render_throw, sample_qpos
@@ -68,7 +69,7 @@ def ball_centroids(frames):
 
 @pytest.fixture(scope="module")
 def rr(arms):
-    return arms["rr"].model
+    return build_scene(arms["rr"]).model
 
 
 def test_importing_simthrow_sets_mujoco_gl_to_egl_when_unset():
@@ -168,7 +169,7 @@ def test_gif_is_written_with_the_same_frames(rr, tmp_path):
 
 
 def test_ball_stays_in_frame_for_a_diagonal_6r_throw(arms, tmp_path):
-    model = arms["6r"].model
+    model = build_scene(arms["6r"]).model
     times, qpos, landing = parabola_rollout(model, speed=3.0, vz=4.0, direction=(-0.6, 1.0))
     info = render_throw(model, times, qpos, tmp_path / "diag.mp4", simulated_landing=landing, fps=15, tail=0.0,
                         **SMALL)

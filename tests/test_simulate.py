@@ -115,7 +115,7 @@ def test_midpoint_feedforward_tracks_far_better_than_the_step_start(throws):
 def test_torque_at_rest_carries_arm_and_ball_against_gravity(throws):
     """At rest the motors hold dU/dq, U the potential energy of the links plus the ball on the site."""
     arm, sol, traj, r = throws["rrr"]
-    m = arm.model
+    m = r.model  # the throwing scene: the arm and its ball
     data = mujoco.MjData(m)
     ball = m.body("ball").id
     links = [b for b in range(1, m.nbody) if b != ball]
@@ -135,7 +135,7 @@ def test_torque_at_rest_carries_arm_and_ball_against_gravity(throws):
 
 def test_rollout_records_state_and_control_of_every_step(throws):
     arm, sol, traj, r = throws["rrr"]
-    m = arm.model
+    m = r.model
     T = len(r.times)
     assert r.qpos.shape == (T, m.nq) and r.qvel.shape == (T, m.nv)
     assert r.ctrl.shape == (T, m.nu) and r.joint_torque.shape == (T, arm.n)
@@ -143,7 +143,7 @@ def test_rollout_records_state_and_control_of_every_step(throws):
     assert r.n_steps == T - 1
     assert r.times[-1] >= traj.duration and r.times[-1] >= r.landing_time
     np.testing.assert_allclose(r.ctrl * m.actuator_gear[:, 0], r.joint_torque, rtol=1e-15, atol=1e-12)
-    assert r.model is m
+    assert m.nq == arm.model.nq + 7 and m.body("ball").jntnum[0] == 1  # the arm's joints, then the ball's
     assert r.joint_names == arm.joint_names
 
 
@@ -204,11 +204,11 @@ def test_ball_that_does_not_land_in_time_is_an_error(throws):
         simulate(arm, traj, max_flight=0.05)
 
 
-def test_chain_joint_without_a_motor_is_rejected(throws):
+def test_chain_joint_without_exactly_one_motor_is_rejected(throws):
     arm, sol, traj, r = throws["rr"]
     spec = load_spec(builtin_model_path("rr"))
-    spec.delete(spec.actuator("elbow_joint"))
-    with pytest.raises(ModelError, match="'elbow_joint' has no actuator.*add_ball"):
+    spec.add_actuator(name="elbow_2", target="elbow_joint", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    with pytest.raises(ModelError, match="'elbow_joint' has 2 actuators; it needs exactly one motor"):
         simulate(Arm.from_spec(spec, "ball_site"), traj)
     spec = load_spec(builtin_model_path("rr"))
     spec.actuator("elbow_joint").set_to_position(kp=100.0)

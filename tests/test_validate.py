@@ -11,7 +11,6 @@ from simthrow.model.arm import Arm, builtin_model_path, load_spec, read_side_fil
 from simthrow.cli import main
 from simthrow.errors import InfeasibleError, ModelError
 from simthrow.optimize.solve import optimize
-from simthrow.model.scene import add_ball
 from simthrow.simulate.rollout import simulate
 from simthrow.pipeline.throw import validate
 
@@ -96,7 +95,7 @@ def test_validating_a_given_solution_skips_the_optimisation(arms, reports):
 def test_user_arm_with_added_ball_validates_like_the_shipped_ones():
     ur5e = Arm.builtin("ur5e")
     side = read_side_file(side_file_for(ur5e.path))
-    arm = Arm.from_spec(add_ball(ur5e.spec, "attachment_site"), "attachment_site", name="ur5e", side=side)
+    arm = Arm.from_spec(ur5e.spec.copy(), "attachment_site", name="ur5e", side=side)  # the scene adds the ball
     rep = validate(arm, accel=10.0, jerk=100.0, timestep=0.001, integrator="rk4")
     assert rep.landing_error < FIDELITY
     # with MuJoCo's default semi-implicit Euler at 2 ms the flight alone is off by millimetres
@@ -131,7 +130,7 @@ def test_cli_validate_summary(capsys):
 
 
 def test_cli_model_with_a_ball_but_no_grip_is_a_one_line_error(tmp_path, capsys):
-    spec = load_spec(builtin_model_path("rr"))
+    spec = load_spec(builtin_model_path("rr").with_name("scene_rr.xml"))  # the RR arm with its ball
     spec.delete(spec.equalities[0])
     path = tmp_path / "rr_no_grip.xml"
     path.write_text(spec.to_xml())

@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from simthrow.model.arm import BUILTIN_ARMS, Arm, mjcf_dir
+from simthrow.model.arm import BUILTIN_ARMS, Arm, mjcf_dir, shipped_arms
 from simthrow.model.limits import LimitOverrides
 
 
@@ -102,7 +102,7 @@ def positive_number(text: str) -> float:
 def add_arm_options(parser: argparse.ArgumentParser) -> None:
     """--arm NAME, or --model PATH --site NAME [--limits FILE]; --velocity override; --seed; --json."""
     group = parser.add_argument_group("arm")
-    others = sorted(p.stem for p in mjcf_dir().glob("*.xml") if p.stem not in BUILTIN_ARMS)
+    others = [name for name in shipped_arms() if name not in BUILTIN_ARMS]
     group.add_argument("--arm", help=f"a shipped arm: {', '.join(BUILTIN_ARMS)} (the study's)"
                        + (f", {', '.join(others)}" if others else ""))
     group.add_argument("--model", metavar="PATH", help="your own MJCF arm instead of --arm")

@@ -1,9 +1,10 @@
 """Kinematic design with throwing capacity (spec section 6): the RR and 6R design studies.
 
 Every design point is an arm built by editing the shipped model with ``mujoco.MjSpec``: link geoms,
-child body offsets and the end-effector site are scaled to the new lengths, the thrown ball (and the
-``home`` keyframe) is moved onto the site, and the edited spec is compiled into an :class:`Arm`. A
-zero-length link keeps its joint: its capsule becomes a sphere of the same radius and mass at the
+child body offsets and the end-effector site are scaled to the new lengths, and the edited spec is
+compiled into an :class:`Arm` (the arm only: a throwing scene built from it,
+:func:`simthrow.model.scene.build_scene`, puts the ball on the moved site). A zero-length link keeps
+its joint: its capsule becomes a sphere of the same radius and mass at the
 joint (MuJoCo rejects a capsule whose ``fromto`` points coincide).
 
 The distance of a design is its KTOP optimum (Eq. 16) under the given speed and acceleration
@@ -22,7 +23,6 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from simthrow.model.arm import BUILTIN_SITE, Arm
-from simthrow.errors import ModelError
 from simthrow.optimize.solve import problem_for
 from simthrow.io import jsonable
 from simthrow.optimize.solvers import solve
@@ -77,28 +77,7 @@ def _scaled_arm(name: str, edits, lengths, label: str) -> Arm:
         else:
             site = spec.site(element)
             site.pos = np.array(site.pos, dtype=float) * s
-    _move_ball_onto_site(spec, label)
     return Arm.from_spec(spec, BUILTIN_SITE, name=label)
-
-
-def _move_ball_onto_site(spec: mujoco.MjSpec, label: str) -> None:
-    """Put the free ball body (and the home keyframe's ball pose) on the site at the reference pose."""
-    try:
-        model = spec.compile()
-    except Exception as exc:
-        raise ModelError(f"design {label!r} does not compile: {' '.join(str(exc).split())}") from None
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    site = data.site(BUILTIN_SITE).xpos.copy()
-    ball = spec.body("ball")
-    ball.pos = site
-    jnt = model.joint("ball_joint")
-    adr = int(jnt.qposadr[0])
-    for key in spec.keys:
-        qpos = np.array(key.qpos, dtype=float)
-        if qpos.size == model.nq:
-            qpos[adr:adr + 3] = site
-            key.qpos = qpos
 
 
 def rr_arm(l1: float, total: float = 1.0) -> Arm:

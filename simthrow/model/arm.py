@@ -40,15 +40,25 @@ def mjcf_dir() -> Path:
     raise ModelError("the shipped MJCF models were not found (reinstall simthrow)")
 
 
+SCENE_PREFIX = "scene_"
+"""mjcf/scene_<arm>.xml: the throwing scene of a shipped arm, for the viewer (not an arm itself)."""
+
+
+def shipped_arms() -> tuple:
+    """Names of the shipped arms: the study's, then the other arm files in mjcf/ (scene files aside)."""
+    others = sorted(p.stem for p in mjcf_dir().glob("*.xml")
+                    if p.stem not in BUILTIN_ARMS and not p.stem.startswith(SCENE_PREFIX))
+    return tuple(BUILTIN_ARMS) + tuple(others)
+
+
 def builtin_model_path(name: str) -> Path:
-    """Path of a shipped model: a study arm ('rr', 'rrr', '6r') or another file stem in mjcf/."""
+    """Path of a shipped arm model: a study arm ('rr', 'rrr', '6r') or another arm file stem in mjcf/."""
     if name in BUILTIN_ARMS:
         return mjcf_dir() / BUILTIN_ARMS[name]
     path = mjcf_dir() / f"{name}.xml"
-    if path.is_file():
+    if path.is_file() and not name.startswith(SCENE_PREFIX):
         return path
-    shipped = list(BUILTIN_ARMS) + sorted(p.stem for p in mjcf_dir().glob("*.xml") if p.stem not in BUILTIN_ARMS)
-    raise ModelError(f"unknown arm {name!r}; choose one of {', '.join(shipped)} or give --model PATH")
+    raise ModelError(f"unknown arm {name!r}; choose one of {', '.join(shipped_arms())} or give --model PATH")
 
 
 def compile_spec(spec: mujoco.MjSpec, what: str) -> mujoco.MjModel:
@@ -134,6 +144,9 @@ def side_file_for(path: Path) -> Path | None:
 @dataclass(frozen=True, eq=False)
 class Arm:
     """A serial hinge arm: compiled model, chain to the end-effector site, limits.
+
+    The model is the arm as its file describes it (the shipped files hold the arm only); the scene
+    a throw is simulated in, with the ball and its grip, is :func:`simthrow.model.scene.build_scene`.
 
     ``limits.accel``/``limits.jerk`` hold the model's own acceleration/jerk limits (from a side file),
     or None; problems that need them take them from the caller.

@@ -18,12 +18,7 @@ import mujoco
 import numpy as np
 
 from simthrow.errors import ModelError
-
-
-def _quat_to_mat(quat: np.ndarray) -> np.ndarray:
-    mat = np.zeros(9)
-    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
-    return mat.reshape(3, 3)
+from simthrow.model.rotations import quat_to_mat
 
 
 @dataclass(frozen=True)
@@ -66,7 +61,7 @@ class SerialChain:
         acc_pos, acc_rot = np.zeros(3), np.eye(3)
         for b in bodies:
             acc_pos = acc_pos + acc_rot @ model.body_pos[b]
-            acc_rot = acc_rot @ _quat_to_mat(model.body_quat[b])
+            acc_rot = acc_rot @ quat_to_mat(model.body_quat[b])
             for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
                 if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
                     kind = mujoco.mjtJoint(model.jnt_type[j]).name.removeprefix("mjJNT_").lower()

@@ -35,7 +35,7 @@ from simthrow.flight import vacuum as ballistics
 from simthrow.io import jsonable
 from simthrow.model.arm import Arm
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK, LimitOverrides, Limits, resolve_limits
-from simthrow.model.scene import BALL_BODY, GRIP, find_ball, with_ball
+from simthrow.model.scene import ThrowScene, build_scene
 from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline.config import ThrowConfig, VideoOptions
@@ -43,7 +43,7 @@ from simthrow.pipeline.torque_feasible import TorqueFeasibleThrow, farthest_torq
 from simthrow.render.video import RenderInfo, check_camera, check_video_options, check_video_path, render_throw
 from simthrow.render.overlay import summary_lines
 from simthrow.simulate.dynamics import TorqueReport, rollout_torques
-from simthrow.simulate.rollout import Gains, Rollout, prepare_model, simulate
+from simthrow.simulate.rollout import Gains, Rollout, simulate
 from simthrow.trajectory.throw import LimitMargins, ThrowTrajectory, plan_throw
 
 __all__ = ["DEFAULT_ACCEL", "DEFAULT_JERK", "Check", "LandingDecomposition", "ThrowPlan", "ValidationReport",
@@ -210,12 +210,10 @@ class ValidationReport:
         return jsonable(out)
 
 
-def check_scene(arm: Arm, timestep: float | None = None, integrator: str | None = None) -> None:
-    """Raise ModelError unless the arm's model can validate a throw: a ball and its grip
-    (:func:`simthrow.model.scene.find_ball`) and the ballistics' gravity."""
-    model = prepare_model(arm, timestep, integrator)
-    find_ball(model, arm.chain, body=BALL_BODY, weld=GRIP)
-    gravity = np.asarray(model.opt.gravity, dtype=float)
+def check_scene(scene: ThrowScene) -> None:
+    """Raise ModelError unless the scene's gravity is the ballistics' (its ball, grip and motors are
+    checked when it is built, :func:`simthrow.model.scene.build_scene`)."""
+    gravity = np.asarray(scene.model.opt.gravity, dtype=float)
     if not np.allclose(gravity, [0.0, 0.0, -ballistics.G], rtol=0.0, atol=1e-12):
         raise ModelError(f"the model's gravity is {gravity.tolist()}; the analytic landing point assumes "
                          f"(0, 0, -{ballistics.G}) m/s^2 (option gravity=\"0 0 -{ballistics.G}\")")
@@ -248,11 +246,13 @@ def _check_solution(arm: Arm, solution: ThrowSolution) -> None:
                               f"has {', '.join(arm.joint_names)}")
 
 
-def plan(arm: Arm, config: ThrowConfig = ThrowConfig(), *, solution: ThrowSolution | None = None) -> ThrowPlan:
+def plan(arm: Arm, config: ThrowConfig = ThrowConfig(), *, solution: ThrowSolution | None = None,
+         scene: ThrowScene | None = None) -> ThrowPlan:
     """Optimise (unless ``solution`` is given: a KTOP solution of this arm, for instance an aimed
     throw), then plan and check the trajectory, once. With ``config.torque_feasible`` the
     acceleration and jerk limits are scaled down until the planned torques fit (the search plans
-    each candidate's trajectory; the chosen one is reused, not planned again)."""
+    each candidate's trajectory; the chosen one is reused, not planned again); its inverse dynamics
+    use ``scene`` (the run's :func:`simthrow.model.scene.build_scene`), or a scene built for it."""
     timings = {}
     search = None
     t0 = time.perf_counter()
@@ -263,7 +263,7 @@ def plan(arm: Arm, config: ThrowConfig = ThrowConfig(), *, solution: ThrowSoluti
     else:
         limits = resolve_limits(arm.limits, config.limits, purpose="trajectory")
         if config.torque_feasible:
-            search = farthest_torque_feasible(with_ball(arm), limits, seed=config.seed)
+            search = farthest_torque_feasible(arm, limits, seed=config.seed, scene=scene)
             solution, trajectory = search.solution, search.trajectory
             timings["torque search"] = time.perf_counter() - t0
         else:
@@ -315,23 +315,22 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     within the limits reaches the landing plane, SimulationError when the simulation goes unstable,
     RenderError for video options that cannot work (before any work is done).
     """
-    scene_arm = with_ball(arm)
-    check_scene(scene_arm, config.timestep, config.integrator)
+    scene = build_scene(arm, timestep=config.timestep, integrator=config.integrator)  # once per run
+    check_scene(scene)
     if config.video is not None:
-        _check_video(config.video, scene_arm.model)
-    planned = planned if planned is not None else plan(scene_arm, config)
+        _check_video(config.video, scene.model)
+    planned = planned if planned is not None else plan(arm, config, scene=scene)
     timings = dict(planned.timings)
     solution = planned.solution
     t0 = time.perf_counter()
-    rollout = simulate(scene_arm, planned.trajectory, timestep=config.timestep, integrator=config.integrator,
-                       gains=config.gains, release_offset=release_offset)
+    rollout = simulate(arm, planned.trajectory, scene=scene, gains=config.gains, release_offset=release_offset)
     timings["simulate"] = time.perf_counter() - t0
 
     planned_landing = np.array(solution.landing, dtype=float)
     decomposition = decompose(planned_landing, rollout, solution.q, solution.qdot)
     landing = rollout.landing_point
     landing_error = float(np.linalg.norm(landing - planned_landing))
-    torques = rollout_torques(scene_arm, rollout)
+    torques = rollout_torques(arm, rollout)
     verdict = verdict_of(landing_error, planned.margins, torques, config)
     video = None
     if config.video is not None:
@@ -363,6 +362,5 @@ def validate(arm: Arm, accel=None, jerk=None, *, seed: int = 0, velocity=None,
     if config is None:
         config = ThrowConfig(limits=LimitOverrides(velocity=velocity, accel=accel, jerk=jerk), seed=seed,
                              timestep=timestep, integrator=integrator, gains=gains)
-    scene_arm = with_ball(arm)
-    planned = plan(scene_arm, config, solution=solution) if solution is not None else None
+    planned = plan(arm, config, solution=solution) if solution is not None else None
     return run(arm, config, planned=planned, release_offset=release_offset)

@@ -18,6 +18,7 @@ import numpy as np
 from simthrow.errors import InfeasibleError, LimitError
 from simthrow.model.arm import Arm
 from simthrow.model.limits import LimitOverrides, Limits
+from simthrow.model.scene import ThrowScene
 from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solve import optimize
 from simthrow.simulate.dynamics import InverseDynamics, TorqueReport, torque_limits, trajectory_torques
@@ -48,15 +49,16 @@ HEADROOM = 0.02
 
 def farthest_torque_feasible(arm: Arm, base: Limits, seed: int = 0, *,
                              iterations: int = 14, min_scale: float = 1e-3,
-                             headroom: float = HEADROOM) -> TorqueFeasibleThrow:
+                             headroom: float = HEADROOM, scene: ThrowScene | None = None) -> TorqueFeasibleThrow:
     """Largest s in [min_scale, 1] (bisection, ``iterations`` steps) whose KTOP throw under the
     limits ``base`` with (s accel, s jerk) needs no more than (1 - headroom) x the actuators' torque
-    limits. ``base`` must have an acceleration limit (the resolved limits of a planned throw)."""
+    limits. ``base`` must have an acceleration limit (the resolved limits of a planned throw).
+    ``scene``: the arm's throwing scene for the inverse dynamics (built here when None)."""
     if torque_limits(arm) is None:
         raise LimitError(f"arm {arm.name!r} has no actuator force ranges: no torque limits to respect")
     if base.accel is None:
         raise LimitError("the torque-feasible search needs an acceleration limit to scale")
-    inverse = InverseDynamics.for_arm(arm)
+    inverse = InverseDynamics(scene) if scene is not None else InverseDynamics.for_arm(arm)
     tried = []
 
     def attempt(s: float):

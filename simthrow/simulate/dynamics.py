@@ -9,8 +9,8 @@ gravity, Coriolis and centrifugal forces, minus passive (damping, spring) forces
 is torque times joint speed [W].
 
 Torque limits come from the actuators that drive the chain joints: ``gear * forcerange``
-(``model.actuator_forcerange``; a limit is recorded even when ``forcelimited="false"`` keeps MuJoCo
-from clipping, which is how simulation measures rather than hides an excessive demand).
+(:func:`simthrow.model.motors.torque_limits`; a limit is recorded even when ``forcelimited="false"``
+keeps MuJoCo from clipping, which is how simulation measures rather than hides an excessive demand).
 """
 
 from __future__ import annotations
@@ -21,8 +21,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from simthrow.model import motors
 from simthrow.model.arm import Arm
-from simthrow.model.scene import BallScene, chain_motors, find_ball, with_ball
+from simthrow.model.rotations import quat_mul, quat_to_mat
+from simthrow.model.scene import BallScene, ThrowScene, build_scene
+
 
 @dataclass(frozen=True)
 class TorqueReport:
@@ -52,24 +55,9 @@ class TorqueReport:
 
 
 def torque_limits(arm: Arm) -> np.ndarray | None:
-    """Per-chain-joint torque limits [N m] from the actuators' force ranges (inf where none);
-    None when no chain joint has an actuator with a force range."""
-    m = arm.model
-    limits = np.full(arm.n, np.inf)
-    found = False
-    for a in range(m.nu):
-        if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
-            continue
-        j = m.actuator_trnid[a, 0]
-        hits = np.flatnonzero(arm.chain.joint_ids == j)
-        if hits.size == 0:
-            continue
-        lo, hi = m.actuator_forcerange[a]
-        if hi > lo and (lo != 0 or hi != 0):
-            gear = abs(m.actuator_gear[a, 0])
-            limits[hits[0]] = gear * min(abs(lo), abs(hi))
-            found = True
-    return limits if found else None
+    """Per-chain-joint torque limits [N m] of the arm's actuators (inf where none);
+    None when no chain joint has an actuator with a force range (:func:`simthrow.model.motors.torque_limits`)."""
+    return motors.torque_limits(arm.model, arm.chain)
 
 
 class InverseDynamics:
@@ -81,22 +69,23 @@ class InverseDynamics:
     copies have the weld switched off: the ball's own free joint then decouples from the arm.
     """
 
-    def __init__(self, model: mujoco.MjModel, arm: Arm, ball: BallScene):
-        self.models = (model, _lumped_model(model, ball))
+    def __init__(self, scene: ThrowScene):
+        model = scene.model
+        self.models = (model, _lumped_model(model, scene.ball))
         self.datas = tuple(mujoco.MjData(m) for m in self.models)
         for d in self.datas:
             d.eq_active[:] = 0
             d.qpos[:] = model.qpos0
-        self.qadr = arm.chain.qpos_adr
-        self.vadr = arm.chain.dof_adr
+        self.qadr = scene.chain.qpos_adr
+        self.vadr = scene.chain.dof_adr
         self.block = np.ix_(self.vadr, self.vadr)
         self.mass = np.zeros((model.nv, model.nv))
 
     @classmethod
     def for_arm(cls, arm: Arm) -> "InverseDynamics":
-        """Inverse dynamics of an arm's throwing scene (a ball and grip are added if it has none)."""
-        arm = with_ball(arm)
-        return cls(arm.model, arm, find_ball(arm.model, arm.chain))
+        """Inverse dynamics of the arm's throwing scene at its own timestep
+        (:func:`simthrow.model.scene.build_scene`)."""
+        return cls(build_scene(arm))
 
     def _inverse(self, q, qd, qdd, held: bool):
         """Run mj_inverse at one state; returns the model and data it used."""
@@ -131,10 +120,8 @@ def _lumped_model(model: mujoco.MjModel, ball: BallScene) -> mujoco.MjModel:
     m1, m2 = float(model.body_mass[h]), ball.mass
     c1 = model.body_ipos[h].copy()
     c2 = ball.centre_in_holder()
-    r1 = _quat_mat(model.body_iquat[h])
-    q2 = np.zeros(4)
-    mujoco.mju_mulQuat(q2, ball.rel_quat, ball.inertia_quat)
-    r2 = _quat_mat(q2)
+    r1 = quat_to_mat(model.body_iquat[h])
+    r2 = quat_to_mat(quat_mul(ball.rel_quat, ball.inertia_quat))
     mass = m1 + m2
     com = (m1 * c1 + m2 * c2) / mass
     inertia = np.zeros((3, 3))
@@ -160,12 +147,6 @@ def _lumped_model(model: mujoco.MjModel, ball: BallScene) -> mujoco.MjModel:
     return out
 
 
-def _quat_mat(quat) -> np.ndarray:
-    mat = np.zeros(9)
-    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
-    return mat.reshape(3, 3)
-
-
 def _full_mass(model: mujoco.MjModel, data: mujoco.MjData, out: np.ndarray) -> None:
     """Dense joint-space inertia matrix (nv, nv) of ``data`` into ``out`` (MuJoCo 4 takes the data,
     MuJoCo 3 the packed ``qM``)."""
@@ -189,10 +170,8 @@ def trajectory_torques(arm: Arm, trajectory, dt: float = 1e-3,
 def rollout_torques(arm: Arm, rollout) -> TorqueReport:
     """Torques the controller commanded in a simulated throw (``gear * gain * ctrl`` of each chain
     joint's motor, before any force-range clipping) and their power, against the torque limits."""
-    model = rollout.model
-    ids = [motors[0] for motors in chain_motors(model, arm.chain)]
-    gain = model.actuator_gear[ids, 0] * model.actuator_gainprm[ids, 0]
-    return summarise(arm, rollout.times, rollout.ctrl[:, ids] * gain, rollout.qd)
+    driven = motors.chain_motors(rollout.model, arm.chain)
+    return summarise(arm, rollout.times, rollout.ctrl[:, driven.ids] * driven.gain, rollout.qd)
 
 
 def summarise(arm: Arm, times, torque, qdot) -> TorqueReport:

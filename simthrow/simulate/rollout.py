@@ -2,6 +2,13 @@
 the weld ``grip``; the weld lets go at the release instant; the ball flies until its centre crosses
 the landing plane z = 0 going down.
 
+Scene
+-----
+The model simulated is the arm's throwing scene (:func:`simthrow.model.scene.build_scene`: the arm,
+the free ball on its end-effector site, the weld ``grip`` whose solref follows the timestep
+simulated, motors on the chain joints). A caller that runs several stages builds it once, after the
+timestep and integrator are known, and passes it as ``scene=``; otherwise :func:`simulate` builds it.
+
 Control (computed torque, zero-order hold)
 ------------------------------------------
 Once per timestep h, at the start of step k (trajectory time t_k), the motors get
@@ -44,7 +51,6 @@ Every step is checked: any MuJoCo warning or a non-finite state raises Simulatio
 from __future__ import annotations
 
 import contextlib
-import copy
 import math
 from dataclasses import dataclass, field
 
@@ -53,8 +59,9 @@ import numpy as np
 
 from simthrow.model.arm import Arm
 from simthrow.simulate.dynamics import InverseDynamics
-from simthrow.errors import ModelError, SimthrowError, SimulationError
-from simthrow.model.scene import BALL_BODY, GRIP, BallScene, chain_motors, find_ball
+from simthrow.errors import InputError, ModelError, SimthrowError, SimulationError
+from simthrow.model.rotations import quat_to_mat
+from simthrow.model.scene import INTEGRATORS, BallScene, ThrowScene, build_scene  # noqa: F401 (INTEGRATORS: re-exported)
 from simthrow.trajectory.throw import ThrowTrajectory
 
 _RESIDUAL_TOL = 1e-9  # [m, rad] weld residual allowed at the start (the ball is placed in the grip)
@@ -155,58 +162,9 @@ class Rollout:
         return len(self.times) - 1
 
 
-@dataclass(frozen=True)
-class _Motors:
-    ids: np.ndarray  # (n,) actuator of each chain joint
-    gain: np.ndarray  # (n,) joint torque per unit ctrl (gear * gainprm)
-    gear: np.ndarray
-    gainprm: np.ndarray
-    ctrl_lo: np.ndarray
-    ctrl_hi: np.ndarray
-    force_lo: np.ndarray
-    force_hi: np.ndarray
-    ctrl_limited: bool
-    force_limited: bool
-
-
-def _chain_motors(model: mujoco.MjModel, arm: Arm) -> _Motors:
-    ids, gear, gainprm = [], [], []
-    for jname, motors in zip(arm.joint_names, chain_motors(model, arm.chain)):
-        if len(motors) != 1:
-            what = "no actuator" if not motors else f"{len(motors)} actuators"
-            raise ModelError(f"chain joint {jname!r} has {what}; it needs exactly one motor "
-                             "(simthrow.model.scene.add_ball adds missing ones)")
-        a = motors[0]
-        aname = model.actuator(a).name or f"#{a}"
-        if (model.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE
-                or model.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED
-                or model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE):
-            raise ModelError(f"actuator {aname!r} of joint {jname!r} is not a motor (force = gain * ctrl); "
-                             "simthrow's torque controller needs <motor> actuators on the chain")
-        if model.actuator_gear[a, 0] * model.actuator_gainprm[a, 0] == 0.0:
-            raise ModelError(f"actuator {aname!r} has zero gear or gain")
-        ids.append(a)
-        gear.append(float(model.actuator_gear[a, 0]))
-        gainprm.append(float(model.actuator_gainprm[a, 0]))
-    ids = np.array(ids)
-    inf = np.full(len(ids), np.inf)
-    clamp_ctrl = not (model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
-    climited = model.actuator_ctrllimited[ids].astype(bool) & clamp_ctrl
-    flimited = model.actuator_forcelimited[ids].astype(bool)
-    gear, gainprm = np.array(gear), np.array(gainprm)
-    return _Motors(ids=ids, gain=gear * gainprm, gear=gear, gainprm=gainprm,
-                   ctrl_lo=np.where(climited, model.actuator_ctrlrange[ids, 0], -inf),
-                   ctrl_hi=np.where(climited, model.actuator_ctrlrange[ids, 1], inf),
-                   force_lo=np.where(flimited, model.actuator_forcerange[ids, 0], -inf),
-                   force_hi=np.where(flimited, model.actuator_forcerange[ids, 1], inf),
-                   ctrl_limited=bool(climited.any()), force_limited=bool(flimited.any()))
-
-
 def _ball_centre_state(ball: BallScene, qpos: np.ndarray, qvel: np.ndarray) -> tuple:
     """Ball centre position and velocity in the world from the free joint's qpos (7,) and qvel (6,)."""
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, qpos[3:7])
-    rot = rot.reshape(3, 3)
+    rot = quat_to_mat(qpos[3:7])
     return qpos[:3] + rot @ ball.com, qvel[:3] + rot @ np.cross(qvel[3:6], ball.com)
 
 
@@ -215,9 +173,7 @@ def _ball_centre_z(ball: BallScene, qpos: np.ndarray) -> float:
     adr = ball.qpos_adr
     z = float(qpos[adr + 2])
     if ball.com.any():
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, qpos[adr + 3:adr + 7])
-        z += float(rot[6:9] @ ball.com)
+        z += float(quat_to_mat(qpos[adr + 3:adr + 7])[2] @ ball.com)
     return z
 
 
@@ -235,50 +191,28 @@ def _crossing(z0: float, vz: float, gz: float, h: float) -> float:
     return min(max(min(inside), 0.0), h)
 
 
-INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
-               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
-"""MuJoCo integrators by name, for :func:`prepare_model`."""
-
-
-def prepare_model(arm: Arm, timestep: float | None = None, integrator: str | None = None) -> mujoco.MjModel:
-    """The arm's model, or a copy with another timestep [s] and/or integrator (a name of
-    :data:`INTEGRATORS`). The shipped arms use RK4 at 1 ms, under which free flight is exact."""
-    model = arm.model
-    if timestep is None and integrator is None:
-        return model
-    model = copy.deepcopy(model)
-    if timestep is not None:
-        if not (math.isfinite(timestep) and timestep > 0):
-            raise SimthrowError(f"timestep must be positive, got {timestep}")
-        model.opt.timestep = float(timestep)
-    if integrator is not None:
-        key = str(integrator).lower()
-        if key not in INTEGRATORS:
-            raise SimthrowError(f"unknown integrator {integrator!r}; use one of {', '.join(INTEGRATORS)}")
-        model.opt.integrator = INTEGRATORS[key]
-    return model
-
-
 FEEDFORWARDS = ("midpoint", "start")
 """Where the feedforward is evaluated: "midpoint" (the default; reference state in the middle of the
 step, step-average acceleration) or "start" (reference state and acceleration at the step start, the
 naive zero-order hold; kept to measure the difference, see docs/validation.md)."""
 
 
-def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = None,
-             integrator: str | None = None, release_offset: int = 0, gains: Gains = Gains(), feedforward: str = "midpoint",
-             settle: float = 0.05, max_flight: float = 10.0, ball: str = BALL_BODY,
-             weld: str = GRIP) -> Rollout:
-    """Execute ``trajectory`` with the arm's model (or a copy with another ``timestep`` [s] or
-    ``integrator``, see :func:`prepare_model`) and throw the ball.
+def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None = None,
+             timestep: float | None = None, integrator: str | None = None, release_offset: int = 0,
+             gains: Gains = Gains(), feedforward: str = "midpoint", settle: float = 0.05,
+             max_flight: float = 10.0) -> Rollout:
+    """Execute ``trajectory`` in the arm's throwing scene and throw the ball.
+
+    scene: the scene to simulate (:func:`simthrow.model.scene.build_scene` of this arm, with the
+    timestep and integrator of the run); when None it is built here with ``timestep`` [s] and
+    ``integrator`` (None: the arm's own). Give either a scene or those two, not both.
 
     The arm rests at the start pose for at least ``settle`` [s] before the motion starts; the weld is
     switched off at the release step, or ``release_offset`` steps later (negative: earlier; for tests
     of the timing); the rollout ends at the first step boundary at which the ball has landed and the
     trajectory is over. ``max_flight`` [s]: how long after the release the ball may take to land.
     Raises SimulationError on any MuJoCo warning, a non-finite state, or a ball that does not land;
-    ModelError if the model is not a throwing scene (:func:`simthrow.model.scene.find_ball`).
+    ModelError if the arm cannot be made a throwing scene (:func:`simthrow.model.scene.find_ball`).
     """
     if trajectory.n != arm.n:
         raise SimthrowError(f"the trajectory has {trajectory.n} joints, arm {arm.name!r} has {arm.n}")
@@ -288,13 +222,19 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
         raise SimthrowError(f"max_flight must be finite and positive, got {max_flight}")
     if feedforward not in FEEDFORWARDS:
         raise SimthrowError(f"unknown feedforward {feedforward!r}; use one of {', '.join(FEEDFORWARDS)}")
-    model = prepare_model(arm, timestep, integrator)
+    if scene is None:
+        scene = build_scene(arm, timestep=timestep, integrator=integrator)
+    elif timestep is not None or integrator is not None:
+        raise InputError("give simulate() either a scene or a timestep/integrator to build one, not both")
+    elif scene.arm is not arm and scene.chain.joint_names != arm.joint_names:
+        raise InputError(f"the scene was built for arm {scene.arm.name!r}, not for {arm.name!r}")
+    model = scene.model
     h = float(model.opt.timestep)
-    scene = find_ball(model, arm.chain, body=ball, weld=weld)
-    motors = _chain_motors(model, arm)
-    chain = arm.chain
+    motors = scene.motors
+    ball = scene.ball
+    chain = scene.chain
     qadr, vadr = chain.qpos_adr, chain.dof_adr
-    bq, bv = scene.qpos_adr, scene.dof_adr
+    bq, bv = ball.qpos_adr, ball.dof_adr
     t_r = float(trajectory.release_time)
 
     # Step k starts at trajectory time t_r + (k - k_release) h: the release is a step boundary.
@@ -314,18 +254,18 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
         qdd_ff[:-1] = (qd_ref[1:] - qd_ref[:-1]) / h
     else:
         q_ff, qd_ff, qdd_ff = q_ref, qd_ref, qdd_ref
-    inv = InverseDynamics(model, arm, scene)
+    inv = InverseDynamics(scene)
 
     data = mujoco.MjData(model)
     data.qpos[:] = model.qpos0
     data.qpos[qadr] = q_ref[0]
     data.qvel[:] = 0.0
     mujoco.mj_kinematics(model, data)
-    pos, quat = scene.held_pose(data)
+    pos, quat = ball.held_pose(data)
     data.qpos[bq:bq + 3] = pos
     data.qpos[bq + 3:bq + 7] = quat
     mujoco.mj_forward(model, data)
-    _check_grip_residual(data, scene)
+    _check_grip_residual(data, ball)
 
     rows = k_max + 1
     qpos_log = np.empty((rows, model.nq))
@@ -342,8 +282,8 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
             qpos_log[k] = data.qpos
             qvel_log[k] = data.qvel
             if k == k_free:
-                data.eq_active[scene.weld_id] = 0
-                ball_release = _ball_centre_state(scene, data.qpos[bq:bq + 7], data.qvel[bv:bv + 6])
+                data.eq_active[ball.weld_id] = 0
+                ball_release = _ball_centre_state(ball, data.qpos[bq:bq + 7], data.qvel[bv:bv + 6])
                 p, v = chain.release(data.qpos[qadr], data.qvel[vadr])
                 site_release = (p[0], v[0])
                 z_prev = ball_release[0][2]
@@ -353,7 +293,7 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
             if motors.ctrl_limited:
                 ctrl = np.clip(ctrl, motors.ctrl_lo, motors.ctrl_hi)
             ctrl_log[k, motors.ids] = ctrl
-            torque_log[k] = _applied(ctrl, motors) if motors.force_limited else ctrl * motors.gain
+            torque_log[k] = motors.applied(ctrl) if motors.force_limited else ctrl * motors.gain
             if (landing is not None and k >= k_end_traj) or k == k_max:
                 break
             data.ctrl[motors.ids] = ctrl
@@ -361,9 +301,9 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
             if data.warning.number.any():  # mj_step's own checks flag a non-finite state as a warning
                 _raise_warning(data, times[k + 1], warning_texts)
             if landing is None and k >= k_free:
-                z_new = _ball_centre_z(scene, data.qpos)
+                z_new = _ball_centre_z(ball, data.qpos)
                 if z_prev > 0.0 >= z_new:  # the downward crossing (a release below z = 0 first rises through it)
-                    p0, v0 = _ball_centre_state(scene, qpos_log[k, bq:bq + 7], qvel_log[k, bv:bv + 6])
+                    p0, v0 = _ball_centre_state(ball, qpos_log[k, bq:bq + 7], qvel_log[k, bv:bv + 6])
                     tc = _crossing(p0[2], v0[2], float(gravity[2]), h)
                     landing = (k, times[k] + tc, p0[:2] + v0[:2] * tc + 0.5 * gravity[:2] * tc * tc)
                 z_prev = z_new
@@ -384,15 +324,9 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
         ball_dof_adr=bv)
 
 
-def _applied(ctrl: np.ndarray, motors: _Motors) -> np.ndarray:
-    """Joint torque [N m] of motors driven with ``ctrl``: the actuator force ``gainprm * ctrl``,
-    clamped to its force range, times the gear."""
-    return motors.gear * np.clip(motors.gainprm * ctrl, motors.force_lo, motors.force_hi)
-
-
-def _check_grip_residual(data, scene: BallScene) -> None:
+def _check_grip_residual(data, ball: BallScene) -> None:
     rows = [(i) for i in range(data.nefc)
-            if data.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_EQUALITY and data.efc_id[i] == scene.weld_id]
+            if data.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_EQUALITY and data.efc_id[i] == ball.weld_id]
     if rows and float(np.max(np.abs(data.efc_pos[rows]))) > _RESIDUAL_TOL:
         raise ModelError("the ball could not be placed in the grip without a weld residual "
                          f"({float(np.max(np.abs(data.efc_pos[rows]))):.2e}); check the weld's relpose")

@@ -1,0 +1,46 @@
+<!--
+  The throwing scene of the study's planar RR arm (rr.xml), for viewing:
+    python -m mujoco.viewer --mjcf=mjcf/scene_rr.xml
+
+  simthrow builds this same scene in code (simthrow.model.scene.build_scene); tests/test_scene.py
+  checks that the two compile to the same model (ball, grip, masses, geometry, staging). Numbers:
+  - ball: a free 0.1 kg sphere of radius 0.03 m, centred on ball_site in the reference configuration
+    (ball_site at q = 0: 0.1 - 0.5 - 0.6 = -1.0 m); it collides with nothing, so the landing is its centre crossing z = 0;
+  - grip: a weld from forearm_link to the ball, relative pose from q = 0. solref time constant
+    0.004 s = 4 timesteps of 1 ms, solimp 0.9999 (MuJoCo's largest impedance): see
+    docs/validation.md. build_scene derives the time constant from the timestep simulated
+    (4 timesteps, at least 4 ms); this file is the 1 ms case;
+  - staging in units of the chain's reach R = 1.2 m (0.1 post + 0.5 + 0.6): a visual-only floor of
+    half-size 5 R, a directional light 5 R up, and the camera "side" 7 R back along -y, looking
+    along +y at (1.25 R, 0, 0.5 R).
+-->
+<mujoco model="rr scene">
+  <include file="rr.xml"/>
+
+  <visual>
+    <headlight diffuse="0.5 0.5 0.5" ambient="0.3 0.3 0.3"/>
+    <global offwidth="1920" offheight="1080"/>
+  </visual>
+
+  <asset>
+    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512"
+      height="3072"/>
+    <texture name="groundplane" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
+      width="512" height="512"/>
+    <material name="groundplane" texture="groundplane" texrepeat="10 10" reflectance="0.1"/>
+  </asset>
+
+  <worldbody>
+    <light name="sun" pos="0 0 6" dir="-0.1 0.3 -1" type="directional"/>
+    <geom name="floor" type="plane" size="6 6 0.05" material="groundplane" contype="0" conaffinity="0"/>
+    <camera name="side" pos="1.5 -8.4 0.6" xyaxes="1 0 0 0 0 1" fovy="45"/>
+    <body name="ball" pos="0 0 -1">
+      <freejoint name="ball_joint"/>
+      <geom name="ball" type="sphere" size="0.03" mass="0.1" rgba="0.9 0.1 0.1 1" contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+
+  <equality>
+    <weld name="grip" body1="forearm_link" body2="ball" solref="0.004 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
+  </equality>
+</mujoco>
