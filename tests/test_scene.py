@@ -154,7 +154,7 @@ def test_scene_file_compiles_to_the_scene_the_code_builds(shipped, name):
 def test_scene_file_validates_exactly_like_the_built_scene(shipped):
     """A scene file given as a user's model (own ball and grip, kept as they are) simulates the very
     same throw as the arm made into a scene in code."""
-    from simthrow.pipeline.validate import validate
+    from simthrow.pipeline.throw import validate
 
     arm = shipped["rr"]
     own = Arm.from_file(mjcf_dir() / "scene_rr.xml", site=SITE, name="rr")
@@ -179,7 +179,7 @@ def test_grip_solref_follows_the_timestep_simulated(shipped, timestep, timeconst
 
 
 def test_simulate_with_another_timestep_gets_a_grip_of_four_of_its_steps(shipped):
-    from simthrow.pipeline.validate import validate
+    from simthrow.pipeline.throw import validate
     from simthrow.simulate.rollout import simulate
 
     arm = shipped["rr"]
@@ -190,7 +190,7 @@ def test_simulate_with_another_timestep_gets_a_grip_of_four_of_its_steps(shipped
 
 
 def test_a_scene_given_to_simulate_is_the_one_simulated(shipped):
-    from simthrow.pipeline.validate import validate
+    from simthrow.pipeline.throw import validate
     from simthrow.simulate.rollout import simulate
 
     arm = shipped["rr"]
