@@ -114,3 +114,20 @@ def test_6r_wrist_geometry(arms, rng):
     np.testing.assert_allclose(np.linalg.norm(st.anchors[:, 4] - st.anchors[:, 2], axis=1), 0.4, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(st.anchors[:, 2] - st.anchors[:, 1], axis=1), 0.5, atol=1e-12)
     np.testing.assert_allclose(st.anchors[:, 1], np.tile([0, 0, 0.1], (100, 1)), atol=1e-12)
+
+
+def test_an_arm_pickles_to_the_same_scene_for_worker_processes():
+    """Parallel runs send arms to worker processes: a shipped arm travels as its file, so the worker's
+    scene is the same model to the last bit (an MjSpec itself does not pickle)."""
+    import pickle
+
+    from simthrow.model.arm import Arm
+    from simthrow.model.scene import build_scene
+
+    for name in ("6r", "panda"):
+        arm = Arm.builtin(name)
+        copy = pickle.loads(pickle.dumps(pickle.loads(pickle.dumps(arm))))
+        a, b = build_scene(arm).model, build_scene(copy).model
+        for field in ("body_mass", "body_inertia", "body_pos", "jnt_axis", "eq_solref", "actuator_gear", "geom_size"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+        assert copy.limits.velocity.tolist() == arm.limits.velocity.tolist()

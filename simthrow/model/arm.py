@@ -159,6 +159,29 @@ class Arm:
     spec: mujoco.MjSpec | None = None
     path: Path | None = None
 
+    def __getstate__(self) -> dict:
+        """Pickle support for worker processes. An MjSpec does not pickle: an arm read from a file
+        travels as that file's path (the worker parses the same file, so every number is the same);
+        an edited spec as its XML (MuJoCo writes numbers with limited digits there)."""
+        state = dict(self.__dict__)
+        spec = state.pop("spec")
+        from_file = state.pop("_spec_is_file", False) and self.path is not None
+        state["spec_source"] = None if spec is None else ("file", str(self.path)) if from_file else ("xml", spec.to_xml())
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        source = state.pop("spec_source")
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+        spec = None
+        if source is not None:
+            kind, text = source
+            spec = load_spec(text) if kind == "file" else mujoco.MjSpec.from_string(text)
+            if kind == "file":
+                object.__setattr__(self, "_spec_is_file", True)
+        object.__setattr__(self, "spec", spec)
+
     @property
     def n(self) -> int:
         return self.chain.n
@@ -193,7 +216,9 @@ class Arm:
         site = site or (side.site if side else None)
         if site is None:
             raise ModelError(f"name the end-effector site of {path.name} (--site NAME)")
-        return cls.from_spec(spec, site, name=name or path.stem, side=side, path=path)
+        arm = cls.from_spec(spec, site, name=name or path.stem, side=side, path=path)
+        object.__setattr__(arm, "_spec_is_file", True)  # pickles as its path: exactly the same spec
+        return arm
 
     @classmethod
     def from_spec(cls, spec: mujoco.MjSpec, site: str, name: str = "arm", side: SideLimits | None = None,
