@@ -414,6 +414,11 @@ class DragFlight:
         return self._g
 
     @property
+    def kernel_parameters(self) -> tuple:
+        """(prm, magnus, step, max_time): the arguments the compiled landing kernels take after the state."""
+        return self._prm, self.magnus, self.step, MAX_TIME
+
+    @property
     def coefficients(self) -> dict:
         """The ODE's coefficients (module docstring): a_q [1/m], a_s [1/s], a_m [-], b_s [1/s], b_q [-]."""
         return dict(zip(("a_q", "a_s", "a_m", "b_s", "b_q"), map(float, self._prm[1:])))

@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
+from simthrow.flight import drag as _drag
+
 @njit(cache=True, fastmath=False)
 def _release_state(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot):
     """p (3,), v (3,), J (3, n), dv/dq (3, n) of one state, as SerialChain.state computes them."""
@@ -120,3 +122,97 @@ def reach_and_gradient(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, g):
         grad[k] = 2.0 * g * J[2, k] + 2.0 * v[2] * dv[2, k]
         grad[n + k] = 2.0 * v[2] * J[2, k]
     return c, grad
+
+
+# --- flight in air (simthrow.flight.drag) -----------------------------------------------------------
+
+@njit(cache=True, fastmath=False)
+def _chain_axes(pre_pos, pre_rot, jpos, jaxis, qpos0, q):
+    """World joint axes (n, 3) of joint angles q, as SerialChain._frames computes them."""
+    n = q.shape[0]
+    rot = np.eye(3)
+    axes = np.empty((n, 3))
+    tmp = np.empty((3, 3))
+    for k in range(n):
+        rot = rot @ pre_rot[k]
+        axes[k] = rot @ jaxis[k]
+        x, y, z = jaxis[k, 0], jaxis[k, 1], jaxis[k, 2]
+        ang = q[k] - qpos0[k]
+        c, s = math.cos(ang), math.sin(ang)
+        C = 1.0 - c
+        tmp[0, 0] = c + x * x * C
+        tmp[0, 1] = x * y * C - z * s
+        tmp[0, 2] = x * z * C + y * s
+        tmp[1, 0] = y * x * C + z * s
+        tmp[1, 1] = c + y * y * C
+        tmp[1, 2] = y * z * C - x * s
+        tmp[2, 0] = z * x * C - y * s
+        tmp[2, 1] = z * y * C + x * s
+        tmp[2, 2] = c + z * z * C
+        rot = rot @ tmp
+    return axes
+
+
+@njit(cache=True, fastmath=False)
+def drag_objective_and_gradient(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, code, g, prm, spin, step,
+                                tmax):
+    """Objective of one state x = (q, qdot) flown in air (simthrow.flight.drag, coefficients ``prm``,
+    Magnus lift if ``spin``, RK4 step ``step``) and its exact gradient (2n,).
+
+    Where the ball lands: the distance |landing point| from the base, its gradient chained from the
+    landing's d/d(p, v, w) through p, v (J, dv/dq) and the hand's angular velocity
+    w = sum_k qdot_k a_k (dw/dqdot_k = a_k; dw/dq_j = a_j x sum_{k>j} qdot_k a_k, since turning joint j
+    turns every later axis). Where it never lands: 0 (code 11) or, for Eq. 12, the vacuum apex height
+    z0 + vz^2 / (2 g) while it is negative (0 above: such a state reaches the plane in vacuum but not
+    in air, a thin sliver).
+    """
+    n = x.shape[0] // 2
+    q = x[:n]
+    qdot = x[n:]
+    p, v, J, dv = _release_state(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot)
+    y0 = np.zeros(9)
+    y0[0:3] = p
+    y0[3:6] = v
+    axes = _chain_axes(pre_pos, pre_rot, jpos, jaxis, qpos0, q)
+    if spin:
+        for k in range(n):
+            y0[6:9] += qdot[k] * axes[k]
+    lg = np.empty((2, 9))
+    lx, ly, t, ok = _drag.landing_and_gradient(y0, prm, spin, step, tmax, lg)
+    grad = np.zeros(2 * n)
+    if not ok:
+        if code == 11:
+            return 0.0, grad
+        apex = p[2] + v[2] * v[2] / (2.0 * g)
+        if apex >= 0.0:
+            return 0.0, grad
+        for k in range(n):
+            grad[k] = J[2, k] + v[2] / g * dv[2, k]
+            grad[n + k] = v[2] / g * J[2, k]
+        return apex, grad
+    f = math.hypot(lx, ly)
+    if f == 0.0:
+        return 0.0, grad
+    ux, uy = lx / f, ly / f
+    df = np.empty(9)  # d f / d (p, v, w)
+    for j in range(9):
+        df[j] = ux * lg[0, j] + uy * lg[1, j]
+    # angular velocity sums after each joint
+    w_after = np.zeros(3)
+    for k in range(n - 1, -1, -1):
+        gq = 0.0
+        gqd = 0.0
+        for c in range(3):
+            gq += df[c] * J[c, k] + df[3 + c] * dv[c, k]
+            gqd += df[3 + c] * J[c, k]
+        if spin:
+            a = axes[k]
+            cx = a[1] * w_after[2] - a[2] * w_after[1]
+            cy = a[2] * w_after[0] - a[0] * w_after[2]
+            cz = a[0] * w_after[1] - a[1] * w_after[0]
+            gq += df[6] * cx + df[7] * cy + df[8] * cz
+            gqd += df[6] * a[0] + df[7] * a[1] + df[8] * a[2]
+            w_after += qdot[k] * a
+        grad[k] = gq
+        grad[n + k] = gqd
+    return f, grad

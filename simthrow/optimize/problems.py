@@ -7,6 +7,14 @@ Both are problems over the release state x = (q_R, qdot_R) of an n-joint arm (2n
 
 with dq the least displacement from rest (spec section 4). D is the Eq. 11 or Eq. 12 objective, with
 the reach constraint Eq. 13 optionally added.
+
+The flight model (``flight``, spec section 7) decides where a release state lands. The default, the
+study's point mass in vacuum, keeps the closed-form kernels (every study number is computed there).
+With a :class:`simthrow.flight.DragFlight`, D is the distance at which the ball lands in air, and
+where it never lands the Eq. 12 penalty is the vacuum apex height (negative there); its gradient is
+exact, the landing's variational-equation derivatives chained through the kinematics and, with Magnus
+lift, through the hand's angular velocity w = sum_k qdot_k a_k that the ball leaves the grip with.
+The Eq. 13 reach constraint stays the vacuum one (necessary in air: drag only lowers the apex).
 """
 
 from __future__ import annotations
@@ -18,6 +26,9 @@ import numpy as np
 
 from simthrow.optimize import _kernels
 from simthrow.flight import vacuum as ballistics
+from simthrow.flight.base import FlightModel
+from simthrow.flight.drag import DragFlight
+from simthrow.flight.vacuum import VACUUM, VacuumFlight
 from simthrow.errors import InputError, LimitError
 from simthrow.model.kinematics import SerialChain
 from simthrow.model.limits import Limits, displacement, displacement_and_derivative, max_speed_for_displacement
@@ -55,7 +66,8 @@ class ThrowProblem:
     """One optimisation problem over release states of a chain.
 
     kind: "rsop" or "ktop"; objective: "eq11" or "eq12"; reach_constraint: add Eq. 13.
-    For "ktop", ``limits.accel`` is required and ``limits.jerk`` optional.
+    For "ktop", ``limits.accel`` is required and ``limits.jerk`` optional. flight: the flight model
+    (vacuum by default; a DragFlight flies the ball in air, module docstring).
     """
 
     chain: SerialChain
@@ -63,12 +75,15 @@ class ThrowProblem:
     kind: ProblemKind = ProblemKind.RSOP
     objective: Objective = Objective.EQ12
     reach_constraint: bool = False
+    flight: FlightModel = VACUUM
 
     def __post_init__(self):
         object.__setattr__(self, "kind", _member(ProblemKind, self.kind, "problem"))
         object.__setattr__(self, "objective", _member(Objective, self.objective, "objective"))
         if self.limits.n != self.chain.n:
             raise LimitError(f"limits are for {self.limits.n} joints, the chain has {self.chain.n}")
+        if not isinstance(self.flight, (VacuumFlight, DragFlight)):
+            raise InputError(f"flight must be the vacuum or a DragFlight, got {type(self.flight).__name__}")
         if self.kind is ProblemKind.KTOP and self.limits.accel is None:
             raise LimitError("the KTOP needs an acceleration limit (--accel A, or acceleration in the limit file)")
 
@@ -79,7 +94,7 @@ class ThrowProblem:
     def variant(self, **changes) -> "ThrowProblem":
         """The same problem with another objective, constraint set or limits."""
         fields = dict(chain=self.chain, limits=self.limits, kind=self.kind, objective=self.objective,
-                      reach_constraint=self.reach_constraint)
+                      reach_constraint=self.reach_constraint, flight=self.flight)
         fields.update(changes)
         return ThrowProblem(**fields)
 
@@ -101,14 +116,40 @@ class ThrowProblem:
         return displacement(qdot, self.limits.accel, self.limits.jerk)
 
     # --- objective -------------------------------------------------------------------------------
+    @property
+    def in_air(self) -> bool:
+        """True when the flight model is not the vacuum (the drag kernels are used)."""
+        return not isinstance(self.flight, VacuumFlight)
+
+    def release_states(self, x):
+        """Ball position (N, 3) [m], velocity (N, 3) [m/s] and angular velocity (N, 3) [rad/s] (the
+        hand's, sum_k qdot_k a_k) of release states x (N, 2n)."""
+        q, qdot = self.split(np.atleast_2d(x))
+        st = self.chain.state(q, qdot)
+        return st.position, st.velocity, np.einsum("nk,nkc->nc", qdot, st.axes)
+
+    def _air_value(self, x, objective) -> np.ndarray:
+        p, v, w = self.release_states(x)
+        land = self.flight.landing(p, v, w)
+        dist = np.where(land.valid, np.hypot(land.point[..., 0], land.point[..., 1]), 0.0)
+        if objective is Objective.EQ11:
+            return dist
+        apex = p[:, 2] + v[:, 2] ** 2 / (2.0 * self.flight.gravity)
+        return np.where(land.valid, dist, np.minimum(apex, 0.0))
+
     def value(self, x) -> np.ndarray:
         """Objective (to maximise) of a batch of release states x (N, 2n) or (2n,)."""
+        if self.in_air:
+            return self._air_value(x, self.objective)
         q, qdot = self.split(np.atleast_2d(x))
         p, v = self.chain.release(q, qdot)
         return ballistics.objective(p, v, self.objective)[0]
 
     def value_and_gradient(self, x):
         """(f (N,), df/dx (N, 2n)) of the objective to maximise."""
+        if self.in_air:
+            rows = [self.value_and_gradient_one(xi) for xi in np.atleast_2d(np.asarray(x, dtype=float))]
+            return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
         q, qdot = self.split(np.atleast_2d(x))
         st = self.chain.state(q, qdot)
         f, df_dp, df_dv = ballistics.objective(st.position, st.velocity, self.objective)
@@ -118,12 +159,18 @@ class ThrowProblem:
 
     def value_and_gradient_one(self, x):
         """(f, df/dx (2n,)) of one state x (2n,): the compiled hot path of the local solver."""
+        if self.in_air:
+            return _kernels.drag_objective_and_gradient(*self.chain.arrays, np.asarray(x, dtype=float),
+                                                        self.objective.code, self.flight.gravity,
+                                                        *self.flight.kernel_parameters)
         return _kernels.objective_and_gradient(*self.chain.arrays, np.asarray(x, dtype=float),
                                                self.objective.code, ballistics.G)
 
     def distance(self, x) -> np.ndarray:
         """The distance measure of the experiments (N,) [m]: how far from the base the ball of each
         release state x (N, 2n) lands, 0 where it never reaches the landing plane."""
+        if self.in_air:
+            return self._air_value(x, Objective.EQ11)
         q, qdot = self.split(np.atleast_2d(x))
         p, v = self.chain.release(q, qdot)
         return ballistics.objective(p, v, Objective.EQ11)[0]

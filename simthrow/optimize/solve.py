@@ -8,11 +8,19 @@ import numpy as np
 
 from simthrow.errors import InfeasibleError
 from simthrow.flight import vacuum as ballistics
+from simthrow.flight.base import FlightModel
+from simthrow.flight.vacuum import VACUUM
 from simthrow.model.arm import Arm
 from simthrow.model.limits import LimitOverrides, resolve_limits
 from simthrow.optimize.problems import ProblemKind, ThrowProblem
 from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solvers import LocalResult, check_procedure, run_procedure, solve
+
+
+AIR_STARTS = 24
+"""Local solves of the multi-start default in air (12 in vacuum): drag splits the 6R's KTOP optimum
+into nearby local maxima (0.05 mm apart at accel 1 rad/s^2) that 12 starts do not always all reach;
+with 24 every seed tried agrees (tests/test_optimize_air.py)."""
 
 
 def _overrides(limits: LimitOverrides | None, velocity, accel, jerk) -> LimitOverrides:
@@ -24,23 +32,28 @@ def _overrides(limits: LimitOverrides | None, velocity, accel, jerk) -> LimitOve
 
 
 def problem_for(arm: Arm, problem: str = "rsop", accel=None, jerk=None, velocity=None, *,
-                limits: LimitOverrides | None = None) -> ThrowProblem:
+                limits: LimitOverrides | None = None, flight: FlightModel = VACUUM) -> ThrowProblem:
     """The RSOP or KTOP of an arm under the model's limits with the user's overrides on top
     (:func:`simthrow.model.limits.resolve_limits`): either ``limits`` or the velocity [rad/s], accel
-    [rad/s^2] and jerk [rad/s^3] shorthands (each a scalar or per joint; None keeps the model's)."""
+    [rad/s^2] and jerk [rad/s^3] shorthands (each a scalar or per joint; None keeps the model's);
+    flight: where the ball flies (vacuum by default, or a DragFlight)."""
     kind = ProblemKind(problem) if not isinstance(problem, ProblemKind) else problem
     resolved = resolve_limits(arm.limits, _overrides(limits, velocity, accel, jerk), purpose=kind.value)
-    return ThrowProblem(arm.chain, resolved, kind=kind)
+    return ThrowProblem(arm.chain, resolved, kind=kind, flight=flight)
 
 
 def solution_from(arm: Arm, prob: ThrowProblem, result: LocalResult, *, procedure: str, seed,
                   solve_time: float, require_valid: bool = True) -> ThrowSolution:
-    """Package a local result as a ThrowSolution (distance from the spatial Dc).
+    """Package a local result as a ThrowSolution (distance from the spatial Dc; in air, the distance,
+    landing point and flight time of the problem's flight model).
 
     A state that never lands (one trial of a study procedure can end there) raises InfeasibleError
     when ``require_valid``, else is returned with valid=False, distance 0 and no landing point.
     """
     q, qdot = prob.split(result.x)
+    if prob.in_air:
+        return _air_solution(arm, prob, result, procedure=procedure, seed=seed, solve_time=solve_time,
+                             require_valid=require_valid)
     p, v = arm.chain.release(q, qdot)
     p, v = p[0], v[0]
     # The spec's formula is defined where vz^2 + 2 g z0 >= 0; a release below the plane moving down
@@ -60,19 +73,43 @@ def solution_from(arm: Arm, prob: ThrowProblem, result: LocalResult, *, procedur
         procedure=procedure, seed=seed, iterations=result.iterations, solve_time=solve_time)
 
 
+def _air_solution(arm: Arm, prob: ThrowProblem, result: LocalResult, *, procedure: str, seed,
+                  solve_time: float, require_valid: bool) -> ThrowSolution:
+    q, qdot = prob.split(result.x)
+    p, v, w = prob.release_states(result.x)
+    land = prob.flight.landing(p[0], v[0], w[0])
+    valid = bool(land.valid)
+    if not valid and require_valid:
+        raise InfeasibleError(f"no release state of arm {arm.name!r} within these limits lands in air")
+    ktop = prob.kind is ProblemKind.KTOP
+    return ThrowSolution(
+        arm=arm.name, problem=prob.kind.value,
+        distance=float(np.hypot(*land.point)) if valid else 0.0, valid=valid,
+        q=tuple(q), qdot=tuple(qdot), release_position=tuple(p[0]), release_velocity=tuple(v[0]),
+        landing=tuple(land.point) if valid else None,
+        flight_time=float(land.time) if valid else None,
+        joint_names=arm.joint_names, limits=prob.limits,
+        displacement=tuple(prob.displacement(qdot)) if ktop else None,
+        procedure=procedure, seed=seed, iterations=result.iterations, solve_time=solve_time)
+
+
 def optimize(arm: Arm, problem: str = "rsop", *, accel=None, jerk=None, velocity=None,
              limits: LimitOverrides | None = None, seed: int = 0, procedure: str | None = None,
-             extra_guesses=()) -> ThrowSolution:
+             extra_guesses=(), flight: FlightModel = VACUUM) -> ThrowSolution:
     """Farthest throw of an arm: the RSOP (Eq. 8) or the KTOP (Eq. 16) under accel [rad/s^2] and
-    optionally jerk [rad/s^3] limits (``limits`` or the shorthands, see :func:`problem_for`).
+    optionally jerk [rad/s^3] limits (``limits`` or the shorthands, see :func:`problem_for`); the
+    ball flies in ``flight`` (vacuum by default; a DragFlight maximises the distance in air).
 
     procedure None runs the seeded multi-start solve (global optimum); "opt1".."opt11" runs one trial
     of that study procedure from the seed's guess.
     """
-    prob = problem_for(arm, problem, accel, jerk, velocity, limits=limits)
+    prob = problem_for(arm, problem, accel, jerk, velocity, limits=limits, flight=flight)
     t0 = time.perf_counter()
     if procedure is None:
-        result = solve(prob, seed=seed, extra_guesses=extra_guesses)
+        if prob.in_air:
+            result = solve(prob, seed=seed, extra_guesses=extra_guesses, starts=AIR_STARTS)
+        else:
+            result = solve(prob, seed=seed, extra_guesses=extra_guesses)
         name = "multistart"
     else:
         name = check_procedure(procedure)
