@@ -166,3 +166,97 @@ def solution_summary(sol) -> str:
         lines.append(f"  displacement dq   {fmt_vec(sol.displacement)} rad")
     lines.append(f"  solve time        {sol.solve_time * 1e3:.1f} ms")
     return "\n".join(lines)
+
+
+# --- ball and air ----------------------------------------------------------------------------------
+
+def _number(text: str) -> float:
+    """An argparse type: one number (its domain is checked by the library, with the reason)."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+
+
+def add_air_options(parser: argparse.ArgumentParser) -> None:
+    """The ball and the air it flies through: --ball NAME or a custom --ball-mass KG --ball-radius M
+    --drag-coefficient CD (each overrides that value of --ball), --air-density, --air-viscosity, and
+    the switches --drag and --magnus (spin lift; implies --drag). Without the switches the flight is
+    the study's vacuum (the ball's mass and radius still go into the MuJoCo scene)."""
+    from simthrow.flight.balls import BALLS, SEA_LEVEL
+
+    group = parser.add_argument_group("ball and air (spec section 7)")
+    group.add_argument("--ball", metavar="NAME",
+                       help=f"the thrown ball: {', '.join(BALLS)} (default point, the study's point mass)")
+    group.add_argument("--ball-mass", type=_number, metavar="KG", help="ball mass [kg] (custom ball)")
+    group.add_argument("--ball-radius", type=_number, metavar="M", help="ball radius [m] (custom ball)")
+    group.add_argument("--drag-coefficient", type=_number, metavar="CD",
+                       help="drag coefficient C_d of the ball at throwing speeds (custom ball)")
+    group.add_argument("--air-density", type=_number, metavar="RHO",
+                       help=f"air density [kg/m^3] (default {SEA_LEVEL.density:g}, 20 C at sea level)")
+    group.add_argument("--air-viscosity", type=_number, metavar="MU",
+                       help=f"air dynamic viscosity [Pa s] (default {SEA_LEVEL.viscosity:g})")
+    group.add_argument("--drag", action="store_true", help="fly the ball through air (quadratic and viscous drag)")
+    group.add_argument("--magnus", action="store_true",
+                       help="add the Magnus lift of the ball's spin (the hand's angular velocity); implies --drag")
+
+
+def ball_from_args(args):
+    """The ball of the parsed options: --ball (default the point mass) with any custom value on top."""
+    from dataclasses import replace
+
+    from simthrow.flight.balls import POINT, ball_named, custom_ball
+
+    base = ball_named(args.ball) if getattr(args, "ball", None) else POINT
+    custom = {k: getattr(args, a, None) for k, a in (("mass", "ball_mass"), ("radius", "ball_radius"),
+                                                     ("drag_coefficient", "drag_coefficient"))}
+    given = {k: v for k, v in custom.items() if v is not None}
+    if not given:
+        return base
+    if "drag_coefficient" in given:  # a user's coefficient must be positive (the library says why)
+        custom_ball(given.get("mass", base.mass), given.get("radius", base.radius), given["drag_coefficient"])
+    name = "custom" if base is POINT else f"{base.name} (custom)"
+    return replace(base, name=name, **given)
+
+
+def flight_from_args(args):
+    """(ball, flight model) of the parsed options: the vacuum unless --drag or --magnus."""
+    from simthrow.flight import VACUUM, Air, DragFlight
+
+    ball = ball_from_args(args)
+    drag = bool(getattr(args, "drag", False) or getattr(args, "magnus", False))
+    density, viscosity = getattr(args, "air_density", None), getattr(args, "air_viscosity", None)
+    if not drag:
+        if density is not None or viscosity is not None:
+            raise CliError("--air-density and --air-viscosity need --drag (without it the ball flies in vacuum)")
+        return ball, VACUUM
+    if not ball.drag_coefficient > 0:
+        raise CliError("--drag needs a ball with a drag coefficient: --ball NAME or --drag-coefficient CD "
+                       "(the study's point mass has none)")
+    defaults = Air()
+    air = Air(density=defaults.density if density is None else density,
+              viscosity=defaults.viscosity if viscosity is None else viscosity)
+    return ball, DragFlight(ball, air, magnus=bool(getattr(args, "magnus", False)))
+
+
+def air_solution_dict(sol, ball, flight, cmp) -> dict:
+    """rsop/ktop JSON in air: the solution (``distance`` in air) plus ``ball``, ``air``, ``flight`` and
+    the comparison with the vacuum optimum (``vacuum_optimum_in_air`` ...)."""
+    out = sol.to_dict()
+    out.update({"ball": ball.to_dict(), "air": flight.air.to_dict(), "flight": flight.name})
+    out.update(cmp.to_dict())
+    return out
+
+
+def air_summary(sol, flight, cmp) -> str:
+    """solution_summary plus the air lines."""
+    rel, vrel = cmp.to_dict()["release"], cmp.to_dict()["vacuum_optimum"]["release"]
+    lines = [solution_summary(sol),
+             f"  flight            {flight.name}: ball {flight.ball.name} ({flight.ball.mass * 1e3:g} g, "
+             f"r {flight.ball.radius * 1e3:g} mm, C_d {flight.ball.drag_coefficient:g}), air "
+             f"{flight.air.density:g} kg/m^3, {flight.air.viscosity:g} Pa s",
+             f"  vacuum optimum    {cmp.vacuum.distance:.4f} m in vacuum, {cmp.vacuum_in_air:.4f} m flown in air",
+             f"  air optimum gains {cmp.gain * 1e3:.2f} mm over the vacuum optimum flown in air",
+             f"  release (air)     {rel['speed']:.3f} m/s at {rel['angle']:.2f} deg from {rel['height']:.3f} m "
+             f"(vacuum optimum: {vrel['speed']:.3f} m/s at {vrel['angle']:.2f} deg from {vrel['height']:.3f} m)"]
+    return "\n".join(lines)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from simthrow.io import to_json
 from simthrow.optimize.solve import optimize
-from simthrow.cli.common import add_arm_options, add_limit_options, arm_from_args, limits_from_args, solution_summary
+from simthrow.cli.common import (add_air_options, add_arm_options, air_solution_dict, air_summary,
+                                 flight_from_args, add_limit_options, arm_from_args, limits_from_args, solution_summary)
 from simthrow.cli.rsop import procedure_name
 
 
@@ -13,6 +15,7 @@ def add_parser(sub) -> None:
                        "throw the arm can reach from rest and stop from, within its position, speed, "
                        "acceleration and optionally jerk limits.")
     add_arm_options(p)
+    add_air_options(p)
     add_limit_options(p, accel_default="the model's limit file; required without one",
                       jerk_default="the model's limit file, else none: acceleration limit only")
     p.add_argument("--procedure", type=procedure_name, metavar="OPT",
@@ -22,6 +25,14 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     arm = arm_from_args(args)
-    sol = optimize(arm, "ktop", limits=limits_from_args(args), seed=args.seed, procedure=args.procedure)
-    print(sol.to_json() if args.json else solution_summary(sol))
+    ball, flight = flight_from_args(args)
+    limits = limits_from_args(args)
+    sol = optimize(arm, "ktop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight)
+    if flight.name == "vacuum":
+        print(sol.to_json() if args.json else solution_summary(sol))
+        return 0
+    from simthrow.optimize.air import compare_with_vacuum
+
+    cmp = compare_with_vacuum(arm, "ktop", flight, limits=limits, seed=args.seed, air=sol)
+    print(to_json(air_solution_dict(sol, ball, flight, cmp)) if args.json else air_summary(sol, flight, cmp))
     return 0

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from simthrow.io import to_json
 from simthrow.optimize.solve import optimize
-from simthrow.cli.common import add_arm_options, arm_from_args, limits_from_args, solution_summary
+from simthrow.cli.common import (add_air_options, add_arm_options, air_solution_dict, air_summary,
+                                 flight_from_args, arm_from_args, limits_from_args, solution_summary)
 from simthrow.optimize.solvers import PROCEDURES, check_procedure
 
 
@@ -13,6 +15,7 @@ def add_parser(sub) -> None:
                        "of an arm within its joint position and speed limits, an upper bound for any "
                        "real throw.")
     add_arm_options(p)
+    add_air_options(p)
     p.add_argument("--procedure", type=procedure_name, metavar="OPT",
                    help=f"run one trial of a study procedure ({', '.join(PROCEDURES)}) instead of the "
                    "multi-start solve")
@@ -30,6 +33,14 @@ def procedure_name(text: str) -> str:
 
 def run(args) -> int:
     arm = arm_from_args(args)
-    sol = optimize(arm, "rsop", limits=limits_from_args(args), seed=args.seed, procedure=args.procedure)
-    print(sol.to_json() if args.json else solution_summary(sol))
+    ball, flight = flight_from_args(args)
+    limits = limits_from_args(args)
+    sol = optimize(arm, "rsop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight)
+    if flight.name == "vacuum":
+        print(sol.to_json() if args.json else solution_summary(sol))
+        return 0
+    from simthrow.optimize.air import compare_with_vacuum
+
+    cmp = compare_with_vacuum(arm, "rsop", flight, limits=limits, seed=args.seed, air=sol)
+    print(to_json(air_solution_dict(sol, ball, flight, cmp)) if args.json else air_summary(sol, flight, cmp))
     return 0
