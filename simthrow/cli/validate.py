@@ -7,7 +7,8 @@ from simthrow.io import to_json
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.pipeline import DEFAULT_TOLERANCE, ThrowConfig, ValidationReport, run
 from simthrow.simulate.rollout import INTEGRATORS
-from simthrow.cli.common import add_arm_options, add_limit_options, arm_from_args, fmt_vec, limits_from_args, positive_number
+from simthrow.cli.common import (add_air_options, add_arm_options, add_limit_options, arm_from_args, flight_from_args,
+                                 fmt_vec, limits_from_args, positive_number)
 from simthrow.cli.video import add_video_options, video_options
 
 
@@ -21,6 +22,7 @@ def add_parser(sub) -> None:
     add_arm_options(p)
     add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
                       jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_air_options(p)
     add_video_options(p)
     p.add_argument("--torque-feasible", action="store_true",
                    help="scale the acceleration and jerk limits down until the whole trajectory needs no "
@@ -37,9 +39,10 @@ def add_parser(sub) -> None:
 
 def config_from_args(args) -> ThrowConfig:
     """The ThrowConfig of validate's options (every value checked by the library)."""
+    ball, flight = flight_from_args(args)
     return ThrowConfig(limits=limits_from_args(args), seed=args.seed, timestep=args.timestep,
                        integrator=args.integrator, torque_feasible=args.torque_feasible,
-                       tolerance=args.tolerance * 1e-3, video=video_options(args))
+                       tolerance=args.tolerance * 1e-3, video=video_options(args), flight=flight, ball=ball)
 
 
 def main(args) -> int:
@@ -70,6 +73,16 @@ def summary(report: ValidationReport) -> str:
         f"    ball vs site      {_norm(d.grip_shift) * mm:.4f} mm "
         f"(position {_norm(d.ball_position_error) * 1e6:.3f} um, velocity {_norm(d.ball_velocity_error) * mm:.4f} mm/s)",
         f"    flight            {_norm(d.flight_shift) * mm:.2e} mm",
+    ]
+    if report.in_air:
+        fl, w = report.flight, report.release_angular_velocity
+        lines[1:1] = [f"  flight model        {fl.name}: ball {fl.ball.name} ({fl.ball.mass * 1e3:g} g, r "
+                      f"{fl.ball.radius * 1e3:g} mm, C_d {fl.ball.drag_coefficient:g}), air {fl.air.density:g} kg/m^3, "
+                      f"{fl.air.viscosity:g} Pa s; in vacuum the planned release would land at "
+                      f"{report.vacuum_distance:.4f} m"]
+        lines += [f"  air                 {_norm(d.air_shift) * mm:.1f} mm (simulated landing against the vacuum "
+                  f"landing of the ball's release state); ball spin at release {fmt_vec(w, '{:+.3f}')} rad/s"]
+    lines += [
         _torque_line(report),
         "  time                " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in report.timings.items()),
     ]

@@ -250,14 +250,17 @@ def check_integrator(integrator) -> mujoco.mjtIntegrator:
 
 
 def build_scene(arm: Arm, *, timestep: float | None = None, integrator: str | None = None,
-                ball_radius: float = BALL_RADIUS, ball_mass: float = BALL_MASS, fluid=None) -> ThrowScene:
+                ball_radius: float = BALL_RADIUS, ball_mass: float = BALL_MASS, fluid=None,
+                ball_inertia: float | None = None) -> ThrowScene:
     """The throwing scene of ``arm`` (see the module docstring for what is added and why).
 
     timestep [s], integrator (a name of :data:`INTEGRATORS`): the simulation's, applied first, so
     that the grip's solref follows the timestep actually simulated; None keeps the arm's own.
     ball_radius [m], ball_mass [kg]: of the ball added to an arm without one (a model's own ball is
     kept as it is). fluid: None (vacuum), a :class:`Fluid`, or a tuple (density, viscosity[, coefs[,
-    arm]]). The arm and its spec are not modified.
+    arm]]). ball_inertia [kg m^2]: an explicit isotropic moment of inertia of the added ball (None: the
+    solid sphere's 2/5 m r^2 from its geom; a tennis ball's shell is 0.55 m r^2, which sets how fast
+    MuJoCo's angular drag slows its spin). The arm and its spec are not modified.
     """
     if timestep is not None:
         timestep = check_timestep(timestep)
@@ -279,6 +282,15 @@ def build_scene(arm: Arm, *, timestep: float | None = None, integrator: str | No
     add_missing_motors(spec, arm.model, arm.chain)
     if spec.body(BALL_BODY) is None:
         _add_ball(spec, arm.model, arm.chain, ball_radius, ball_mass, float(spec.option.timestep))
+        if ball_inertia is not None:
+            if not (isinstance(ball_inertia, (int, float)) and math.isfinite(ball_inertia) and ball_inertia > 0):
+                raise InputError(f"ball inertia must be positive, got {ball_inertia!r}")
+            body = spec.body(BALL_BODY)
+            body.explicitinertial = True
+            body.mass = ball_mass
+            body.ipos = [0.0, 0.0, 0.0]
+            body.iquat = [1.0, 0.0, 0.0, 0.0]
+            body.inertia = [float(ball_inertia)] * 3
     if fluid is not None:
         for geom in spec.body(BALL_BODY).geoms:
             geom.fluid_ellipsoid = 1.0

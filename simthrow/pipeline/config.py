@@ -16,7 +16,11 @@ Fields and defaults
 - ``gains``: the computed-torque feedback (:class:`simthrow.simulate.rollout.Gains`).
 - ``torque_feasible``: scale the acceleration and jerk limits down until the planned torques fit.
 - ``tolerance`` [m]: largest landing error (simulated against predicted landing) that passes.
-- ``flight``: the flight model that predicts the landing (vacuum by default).
+- ``flight``: the flight model that predicts the landing (vacuum by default; a
+  :class:`simthrow.flight.DragFlight` flies the ball through air, and the throw is optimised for it).
+- ``ball``: the thrown ball (:class:`simthrow.flight.Ball`): its mass and radius go into the MuJoCo
+  scene. None takes the drag model's ball, or the study's point mass in vacuum; a ball that differs
+  from the drag model's is refused.
 - ``video``: :class:`VideoOptions`, or None for no video.
 """
 
@@ -27,7 +31,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from simthrow.errors import InputError
-from simthrow.flight import VACUUM, FlightModel
+from simthrow.flight import POINT, VACUUM, Ball, DragFlight, FlightModel
 from simthrow.model.limits import LimitOverrides
 from simthrow.simulate.rollout import INTEGRATORS, Gains
 
@@ -77,6 +81,7 @@ class ThrowConfig:
     tolerance: float = DEFAULT_TOLERANCE
     flight: FlightModel = VACUUM
     video: VideoOptions | None = None
+    ball: Ball | None = None
 
     def __post_init__(self):
         if not isinstance(self.limits, LimitOverrides):
@@ -103,6 +108,15 @@ class ThrowConfig:
             raise InputError(f"tolerance must be a positive length in metres, got {self.tolerance!r}")
         if not isinstance(self.flight, FlightModel):
             raise InputError("flight must be a flight model (simthrow.flight.FlightModel)")
+        if self.ball is not None and not isinstance(self.ball, Ball):
+            raise InputError("ball must be a simthrow.flight.Ball")
+        if isinstance(self.flight, DragFlight):
+            if self.ball is None:
+                object.__setattr__(self, "ball", self.flight.ball)
+            elif self.ball != self.flight.ball:
+                raise InputError(f"ball {self.ball.name!r} is not the ball {self.flight.ball.name!r} the drag model flies")
+        elif self.ball is None:
+            object.__setattr__(self, "ball", POINT)
 
     def with_(self, **changes) -> "ThrowConfig":
         """A copy with some fields replaced (checked again)."""

@@ -21,6 +21,13 @@ The landing error is split into three parts whose vectors add up to it exactly:
 where ballistic(x) is the analytic landing point (Eq. 6, 7) of a release state x, "ball" is the
 ball centre's simulated state at the release instant and "site" the end-effector site's, computed
 from the simulated joint positions and speeds.
+
+In air (``config.flight`` a :class:`simthrow.flight.DragFlight`) ballistic(x) is the drag model's
+landing of x instead (with Magnus lift: of x and its angular velocity, the ball's own simulated one
+for "ball", the hand's sum_k qdot_k a_k for "site"), so the three parts still add up exactly, and a
+fourth figure stands beside them: ``air``, simulated landing - vacuum landing of the ball's release
+state, how far the air moved the ball. The scene then flies the chosen ball through MuJoCo's fluid
+model (:func:`simthrow.flight.drag.mujoco_fluid`), the arm's links kept out of the air.
 """
 
 from __future__ import annotations
@@ -28,14 +35,16 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from simthrow.errors import InfeasibleError, ModelError, SimulationError
 from simthrow.flight import vacuum as ballistics
+from simthrow.flight import POINT, DragFlight, FlightModel, mujoco_fluid
 from simthrow.io import jsonable
 from simthrow.model.arm import Arm
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK, LimitOverrides, Limits, resolve_limits
-from simthrow.model.scene import ThrowScene, build_scene
+from simthrow.model.scene import Fluid, ThrowScene, build_scene
 from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline.config import ThrowConfig, VideoOptions
@@ -128,9 +137,13 @@ class LandingDecomposition:
     ball_velocity_error: np.ndarray
     grip_shift: np.ndarray
     flight_shift: np.ndarray
+    air_shift: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         n = np.linalg.norm
+        extra = {} if self.air_shift is None else {
+            "air": {"landing_shift": self.air_shift, "landing_shift_norm": float(n(self.air_shift)),
+                    "what": "simulated landing - vacuum landing of the ball's simulated release state"}}
         return jsonable({
             "tracking": {"q_error": self.q_error, "qdot_error": self.qdot_error,
                          "max_abs_q_error": float(np.max(np.abs(self.q_error))),
@@ -142,7 +155,7 @@ class LandingDecomposition:
                              "velocity_error_norm": float(n(self.ball_velocity_error)),
                              "landing_shift": self.grip_shift, "landing_shift_norm": float(n(self.grip_shift))},
             "flight": {"landing_shift": self.flight_shift, "landing_shift_norm": float(n(self.flight_shift))},
-        })
+        } | extra)
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,6 +190,13 @@ class ValidationReport:
     tolerance: float
     torque_scale: float | None = None
     video: RenderInfo | None = None
+    flight: FlightModel | None = None
+    vacuum_distance: float | None = None
+    release_angular_velocity: np.ndarray | None = None
+
+    @property
+    def in_air(self) -> bool:
+        return isinstance(self.flight, DragFlight)
 
     @property
     def passed(self) -> bool:
@@ -205,6 +225,12 @@ class ValidationReport:
             "torque_scale": self.torque_scale,
             "timings": self.timings,
         }
+        if self.in_air:
+            out["ball"] = self.flight.ball.to_dict()
+            out["air"] = self.flight.air.to_dict()
+            out["flight"] = self.flight.name
+            out["vacuum_distance"] = self.vacuum_distance
+            out["simulated"]["release_angular_velocity"] = self.release_angular_velocity
         if self.video is not None:
             out["video"] = self.video.to_dict()
         return jsonable(out)
@@ -219,8 +245,13 @@ def check_scene(scene: ThrowScene) -> None:
                          f"(0, 0, -{ballistics.G}) m/s^2 (option gravity=\"0 0 -{ballistics.G}\")")
 
 
-def decompose(planned_landing, rollout: Rollout, q_planned, qdot_planned) -> LandingDecomposition:
-    """Split ``rollout.landing_point - planned_landing`` into tracking, grip and flight shifts."""
+def decompose(planned_landing, rollout: Rollout, q_planned, qdot_planned, flight: FlightModel | None = None,
+              ball_spin=None, site_spin=None) -> LandingDecomposition:
+    """Split ``rollout.landing_point - planned_landing`` into tracking, grip and flight shifts; in air
+    (``flight`` a DragFlight) with the drag model's landings, the ball's simulated angular velocity
+    ``ball_spin`` (3,) and the hand's ``site_spin`` (3,) [rad/s], plus the air shift."""
+    if isinstance(flight, DragFlight):
+        return _decompose_in_air(planned_landing, rollout, q_planned, qdot_planned, flight, ball_spin, site_spin)
     site_landing = ballistics.landing_point(rollout.site_release_position, rollout.site_release_velocity)
     ball_landing = ballistics.landing_point(rollout.ball_release_position, rollout.ball_release_velocity)
     if not (np.all(np.isfinite(site_landing)) and np.all(np.isfinite(ball_landing))):
@@ -233,6 +264,54 @@ def decompose(planned_landing, rollout: Rollout, q_planned, qdot_planned) -> Lan
         ball_velocity_error=rollout.ball_release_velocity - rollout.site_release_velocity,
         grip_shift=ball_landing - site_landing,
         flight_shift=rollout.landing_point - ball_landing)
+
+
+def _decompose_in_air(planned_landing, rollout: Rollout, q_planned, qdot_planned, flight: DragFlight,
+                      ball_spin, site_spin) -> LandingDecomposition:
+    site = flight.landing(rollout.site_release_position, rollout.site_release_velocity, site_spin)
+    ball = flight.landing(rollout.ball_release_position, rollout.ball_release_velocity, ball_spin)
+    vac = ballistics.landing_point(rollout.ball_release_position, rollout.ball_release_velocity)
+    if not (site.valid and ball.valid and np.all(np.isfinite(vac))):
+        raise SimulationError("the simulated release state does not reach the landing plane")
+    return LandingDecomposition(
+        q_error=rollout.release_q - np.asarray(q_planned, dtype=float),
+        qdot_error=rollout.release_qd - np.asarray(qdot_planned, dtype=float),
+        tracking_shift=site.point - np.asarray(planned_landing, dtype=float),
+        ball_position_error=rollout.ball_release_position - rollout.site_release_position,
+        ball_velocity_error=rollout.ball_release_velocity - rollout.site_release_velocity,
+        grip_shift=ball.point - site.point,
+        flight_shift=rollout.landing_point - ball.point,
+        air_shift=rollout.landing_point - vac)
+
+
+def release_spins(arm: Arm, rollout: Rollout) -> tuple:
+    """Angular velocity (3,) [rad/s] in the world frame of the ball at the release (its free joint's,
+    rotated from the ball frame) and of the hand (sum_k qdot_k a_k of the simulated joint state)."""
+    k = rollout.release_index
+    bq, bv = rollout.ball_qpos_adr, rollout.ball_dof_adr
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, rollout.qpos[k, bq + 3:bq + 7])
+    ball = rot.reshape(3, 3) @ rollout.qvel[k, bv + 3:bv + 6]
+    st = arm.chain.state(rollout.release_q, rollout.release_qd)
+    hand = np.einsum("k,kc->c", rollout.release_qd, st.axes[0])
+    return ball, hand
+
+
+def scene_for(arm: Arm, config: ThrowConfig, *, arm_in_air: bool = False) -> ThrowScene:
+    """The run's throwing scene: the configured timestep and integrator, the chosen ball's mass, radius
+    and inertia (the arm's own scene for the study's point mass in vacuum, so that every study number
+    stays), and in air MuJoCo's fluid model on the ball (:func:`simthrow.flight.drag.mujoco_fluid`)
+    with the arm's links kept out of it (``arm_in_air`` lets them feel it, to measure the effect)."""
+    in_air = isinstance(config.flight, DragFlight)
+    if config.ball == POINT and not in_air:
+        return build_scene(arm, timestep=config.timestep, integrator=config.integrator)
+    ball = config.ball
+    fluid = None
+    if in_air:
+        fl = mujoco_fluid(config.flight.ball, config.flight.air, config.flight.magnus)
+        fluid = Fluid(fl["density"], fl["viscosity"], fl["fluidcoef"], arm=arm_in_air)
+    return build_scene(arm, timestep=config.timestep, integrator=config.integrator, ball_radius=ball.radius,
+                       ball_mass=ball.mass, ball_inertia=ball.inertia, fluid=fluid)
 
 
 def _check_solution(arm: Arm, solution: ThrowSolution) -> None:
@@ -263,11 +342,13 @@ def plan(arm: Arm, config: ThrowConfig = ThrowConfig(), *, solution: ThrowSoluti
     else:
         limits = resolve_limits(arm.limits, config.limits, purpose="trajectory")
         if config.torque_feasible:
-            search = farthest_torque_feasible(arm, limits, seed=config.seed, scene=scene)
+            search = farthest_torque_feasible(arm, limits, seed=config.seed, scene=scene,
+                                              flight=config.flight if isinstance(config.flight, DragFlight) else None)
             solution, trajectory = search.solution, search.trajectory
             timings["torque search"] = time.perf_counter() - t0
         else:
-            solution = optimize(arm, "ktop", limits=LimitOverrides.scaled(1.0, limits), seed=config.seed)
+            air = {"flight": config.flight} if isinstance(config.flight, DragFlight) else {}
+            solution = optimize(arm, "ktop", limits=LimitOverrides.scaled(1.0, limits), seed=config.seed, **air)
             trajectory = None
             timings["optimize"] = time.perf_counter() - t0
         _check_solution(arm, solution)
@@ -315,7 +396,7 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     within the limits reaches the landing plane, SimulationError when the simulation goes unstable,
     RenderError for video options that cannot work (before any work is done).
     """
-    scene = build_scene(arm, timestep=config.timestep, integrator=config.integrator)  # once per run
+    scene = scene_for(arm, config)  # once per run
     check_scene(scene)
     if config.video is not None:
         _check_video(config.video, scene.model)
@@ -327,7 +408,9 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     timings["simulate"] = time.perf_counter() - t0
 
     planned_landing = np.array(solution.landing, dtype=float)
-    decomposition = decompose(planned_landing, rollout, solution.q, solution.qdot)
+    ball_spin, hand_spin = release_spins(arm, rollout)
+    decomposition = decompose(planned_landing, rollout, solution.q, solution.qdot, config.flight,
+                              ball_spin=ball_spin, site_spin=hand_spin)
     landing = rollout.landing_point
     landing_error = float(np.linalg.norm(landing - planned_landing))
     torques = rollout_torques(arm, rollout)
@@ -345,7 +428,10 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
         within_limits=planned.within_limits, rollout=rollout, landing=landing,
         distance=float(np.linalg.norm(landing)), landing_error=landing_error, decomposition=decomposition,
         torques=torques, timings=timings, verdict=verdict, tolerance=config.tolerance,
-        torque_scale=planned.torque_scale, video=video)
+        torque_scale=planned.torque_scale, video=video, flight=config.flight,
+        vacuum_distance=float(ballistics.distance(np.array(solution.release_position),
+                                                  np.array(solution.release_velocity))),
+        release_angular_velocity=ball_spin)
 
 
 def validate(arm: Arm, accel=None, jerk=None, *, seed: int = 0, velocity=None,

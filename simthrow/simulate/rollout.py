@@ -43,7 +43,9 @@ After the release the only force on the ball is gravity (its geoms collide with 
 integrates constant acceleration exactly, so within the step in which the ball centre crosses z = 0
 downward its path is the parabola from the step-start state: the crossing time solves
 ``z0 + vz tau + gz tau^2 / 2 = 0`` and the landing point is that parabola's (x, y) at tau. (Linear
-interpolation between the step ends would be wrong by up to g h^2 / 8 in height.)
+interpolation between the step ends would be wrong by up to g h^2 / 8 in height.) In air (the model
+has a fluid density or viscosity) the path is not a parabola: the crossing is found on the cubic
+Hermite interpolant of the step ends instead (:mod:`simthrow.simulate.crossing`).
 
 Every step is checked: any MuJoCo warning or a non-finite state raises SimulationError at once.
 """
@@ -58,6 +60,7 @@ import mujoco
 import numpy as np
 
 from simthrow.model.arm import Arm
+from simthrow.simulate.crossing import hermite_crossing
 from simthrow.simulate.dynamics import InverseDynamics
 from simthrow.errors import InputError, ModelError, SimthrowError, SimulationError
 from simthrow.model.rotations import quat_to_mat
@@ -274,6 +277,7 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None 
     torque_log = np.empty((rows, arm.n))
     kp, kd = gains.kp, gains.kd
     gravity = model.opt.gravity.copy()
+    in_air = model.opt.density > 0 or model.opt.viscosity > 0  # MuJoCo's fluid forces act on the ball
     ball_release = site_release = landing = None
     z_prev = None
     k = 0
@@ -304,8 +308,13 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None 
                 z_new = _ball_centre_z(ball, data.qpos)
                 if z_prev > 0.0 >= z_new:  # the downward crossing (a release below z = 0 first rises through it)
                     p0, v0 = _ball_centre_state(ball, qpos_log[k, bq:bq + 7], qvel_log[k, bv:bv + 6])
-                    tc = _crossing(p0[2], v0[2], float(gravity[2]), h)
-                    landing = (k, times[k] + tc, p0[:2] + v0[:2] * tc + 0.5 * gravity[:2] * tc * tc)
+                    if in_air:  # not a parabola: the Hermite path between the step ends
+                        p1, v1 = _ball_centre_state(ball, data.qpos[bq:bq + 7], data.qvel[bv:bv + 6])
+                        tc, xy = hermite_crossing(p0, v0, p1, v1, h)
+                        landing = (k, times[k] + tc, xy)
+                    else:
+                        tc = _crossing(p0[2], v0[2], float(gravity[2]), h)
+                        landing = (k, times[k] + tc, p0[:2] + v0[:2] * tc + 0.5 * gravity[:2] * tc * tc)
                 z_prev = z_new
             k += 1
     if landing is None:
