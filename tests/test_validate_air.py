@@ -1,0 +1,102 @@
+"""validate in air: MuJoCo's fluid model against the drag prediction along a whole throw, the
+decomposition, the JSON keys of issue 10, and the ball/air options' errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from simthrow.cli import main
+from simthrow.flight import VACUUM, DragFlight, ball_named
+from simthrow.flight import vacuum as ballistics
+from simthrow.model.arm import Arm
+from simthrow.pipeline import ThrowConfig, run
+
+
+@pytest.fixture(scope="module")
+def tennis_6r():
+    return run(Arm.builtin("6r"), ThrowConfig(flight=DragFlight(ball_named("tennis"))))
+
+
+def test_drag_throw_lands_within_a_millimetre_of_the_drag_prediction(tennis_6r):
+    r = tennis_6r
+    assert r.passed and r.landing_error < 1e-3
+    d = r.decomposition
+    # the ball's flight in MuJoCo and the ODE agree to far below the arm's tracking error
+    assert np.linalg.norm(d.flight_shift) < 1e-6
+    total = d.tracking_shift + d.grip_shift + d.flight_shift
+    np.testing.assert_allclose(total, r.landing - np.array(r.planned.landing), atol=1e-12)
+    # the air figure: the vacuum landing of the same simulated release state is far off
+    vac = ballistics.landing_point(r.rollout.ball_release_position, r.rollout.ball_release_velocity)
+    np.testing.assert_allclose(d.air_shift, r.landing - vac, atol=1e-12)
+    assert np.linalg.norm(d.air_shift) > 0.1
+
+
+def test_scene_has_the_ball_and_the_fluid(tennis_6r):
+    m = tennis_6r.rollout.model
+    ball = ball_named("tennis")
+    import mujoco
+
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "ball")
+    g = int(m.body_geomadr[b])
+    assert m.body_mass[b] == pytest.approx(ball.mass) and m.geom_size[g, 0] == pytest.approx(ball.radius)
+    np.testing.assert_allclose(m.body_inertia[b], ball.inertia)
+    assert m.opt.density == pytest.approx(1.204) and m.opt.viscosity == pytest.approx(1.81e-5)
+    assert m.geom_fluid[g, 1] == pytest.approx(0.55 / 2)
+    others = [i for i in range(m.ngeom) if m.geom_bodyid[i] != b]
+    assert np.all(m.geom_fluid[others, 0] == 1.0) and np.all(m.geom_fluid[others, 1:6] == 0.0)
+
+
+def test_json_keys_in_air(tennis_6r):
+    obj = tennis_6r.to_dict()
+    assert obj["flight"] == "drag"
+    assert obj["ball"] == {"name": "tennis", "mass": 0.0577, "radius": 0.0335, "drag_coefficient": 0.55}
+    assert obj["air"] == {"density": 1.204, "viscosity": 1.81e-5}
+    p, v = np.array(obj["planned"]["release_position"]), np.array(obj["planned"]["release_velocity"])
+    assert obj["vacuum_distance"] == pytest.approx(float(ballistics.distance(p, v)), rel=1e-12)
+    assert obj["planned"]["distance"] == pytest.approx(np.linalg.norm(DragFlight(ball_named("tennis")).landing(p, v).point))
+    assert len(obj["simulated"]["release_angular_velocity"]) == 3
+    assert "air" in obj["decomposition"]
+
+
+def test_vacuum_report_has_no_air_keys():
+    r = run(Arm.builtin("rr"), ThrowConfig())
+    obj = r.to_dict()
+    for key in ("ball", "air", "flight", "vacuum_distance"):
+        assert key not in obj
+    assert "release_angular_velocity" not in obj["simulated"] and "air" not in obj["decomposition"]
+
+
+def test_magnus_throw_agrees_with_mujoco():
+    r = run(Arm.builtin("6r"), ThrowConfig(flight=DragFlight(ball_named("tennis"), magnus=True)))
+    assert np.linalg.norm(r.decomposition.flight_shift) < 1e-6
+    assert np.linalg.norm(r.release_angular_velocity) > 1.0
+    assert r.to_dict()["flight"] == "drag+magnus"
+
+
+def test_cli_rsop_json_in_air(capsys):
+    assert main(["rsop", "--arm", "rr", "--ball", "baseball", "--drag", "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["flight"] == "drag" and obj["ball"]["name"] == "baseball"
+    assert obj["vacuum_optimum_in_air"] <= obj["distance"] + 1e-12
+    assert obj["distance"] < obj["vacuum_optimum"]["distance"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["rsop", "--arm", "rr", "--ball", "football", "--drag"], "unknown ball 'football'"),
+    (["rsop", "--arm", "rr", "--ball-mass", "0", "--ball-radius", "0.03", "--drag-coefficient", "0.5", "--drag"],
+     "ball mass [kg] must be positive"),
+    (["rsop", "--arm", "rr", "--ball-mass", "0.1", "--ball-radius", "-1", "--drag-coefficient", "0.5", "--drag"],
+     "ball radius [m] must be positive"),
+    (["rsop", "--arm", "rr", "--ball-mass", "0.1", "--ball-radius", "0.03", "--drag-coefficient", "0", "--drag"],
+     "drag coefficient must be positive"),
+    (["rsop", "--arm", "rr", "--drag"], "needs a ball with a drag coefficient"),
+    (["rsop", "--arm", "rr", "--ball", "tennis", "--air-density", "1.0"], "need --drag"),
+    (["rsop", "--arm", "rr", "--ball", "tennis", "--drag", "--air-density=-1"], "air density"),
+    (["ktop", "--arm", "rr", "--accel", "1", "--ball-mass", "x"], "not a number"),
+])
+def test_bad_ball_and_air_options_are_one_line_and_exit_code_2(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert VACUUM.name == "vacuum"
