@@ -43,7 +43,10 @@ def test_scene_has_the_ball_and_the_fluid(tennis_6r):
     np.testing.assert_allclose(m.body_inertia[b], ball.inertia)
     assert m.opt.density == pytest.approx(1.204) and m.opt.viscosity == pytest.approx(1.81e-5)
     assert m.geom_fluid[g, 1] == pytest.approx(0.55 / 2)
-    others = [i for i in range(m.ngeom) if m.geom_bodyid[i] != b]
+    # every moving link's geom on the ellipsoid model with zero coefficients (the world body's floor
+    # never moves, so no fluid force acts on it either way)
+    others = [i for i in range(m.ngeom) if m.geom_bodyid[i] not in (b, 0)]
+    assert others
     assert np.all(m.geom_fluid[others, 0] == 1.0) and np.all(m.geom_fluid[others, 1:6] == 0.0)
 
 
