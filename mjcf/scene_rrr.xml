@@ -23,8 +23,9 @@
   </visual>
 
   <asset>
-    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512"
-      height="3072"/>
+    <!-- 64-pixel faces: a smooth gradient needs no more, and it compiles in under a millisecond. -->
+    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="64"
+      height="384"/>
     <texture name="groundplane" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
       width="512" height="512"/>
     <material name="groundplane" texture="groundplane" texrepeat="10 10" reflectance="0.1"/>

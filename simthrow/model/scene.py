@@ -94,6 +94,9 @@ STAGING_DECIMALS = 3
 """Staging positions and sizes are rounded to a millimetre (they are only looked at)."""
 CENTRE_DECIMALS = 12
 """The ball centre is the site's position rounded to a picometre (far inside find_ball's 1 um)."""
+SKYBOX_SIZE = 64
+"""Face size of the gradient sky box [pixels]: a smooth gradient needs few pixels, and MuJoCo builds
+the texture at every compile (menagerie's 512 x 3072 takes about 40 ms, 64 x 384 under 1 ms)."""
 OFFSCREEN = (1920, 1080)
 HEADLIGHT = (0.3, 0.5)
 """Headlight ambient and diffuse of a scene whose model keeps MuJoCo's (0.1, 0.4), too dark to see by."""
@@ -383,7 +386,7 @@ def _add_staging(spec: mujoco.MjSpec, model: mujoco.MjModel, chain: SerialChain)
     if not any(t.type == mujoco.mjtTexture.mjTEXTURE_SKYBOX for t in spec.textures):
         spec.add_texture(name=_unused(spec.texture, SKYBOX), type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
                          builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.3, 0.5, 0.7], rgb2=[0.0, 0.0, 0.0],
-                         width=512, height=3072)
+                         width=SKYBOX_SIZE, height=6 * SKYBOX_SIZE)
     if spec.geom(FLOOR) is None:
         if spec.texture(GROUNDPLANE) is None:
             spec.add_texture(name=GROUNDPLANE, type=mujoco.mjtTexture.mjTEXTURE_2D,
