@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from simthrow.io import to_json
 from simthrow.optimize.solve import optimize
-from simthrow.cli.common import add_arm_options, arm_from_args, positive_limits, solution_summary
+from simthrow.cli.common import (add_air_options, add_arm_options, air_solution_dict, air_summary,
+                                 flight_from_args, add_limit_options, arm_from_args, limits_from_args, solution_summary)
 from simthrow.cli.rsop import add_local_option, procedure_name
 
 
@@ -13,11 +15,9 @@ def add_parser(sub) -> None:
                        "throw the arm can reach from rest and stop from, within its position, speed, "
                        "acceleration and optionally jerk limits.")
     add_arm_options(p)
-    p.add_argument("--accel", type=positive_limits, metavar="A",
-                   help="acceleration limit [rad/s^2]: one value or a comma-separated list per joint "
-                   "(required unless the model's limit file gives one)")
-    p.add_argument("--jerk", type=positive_limits, metavar="J",
-                   help="jerk limit [rad/s^3], one value or a list (default: acceleration limit only)")
+    add_air_options(p)
+    add_limit_options(p, accel_default="the model's limit file; required without one",
+                      jerk_default="the model's limit file, else none: acceleration limit only")
     p.add_argument("--procedure", type=procedure_name, metavar="OPT",
                    help="run one trial of a study procedure (opt1..opt11) instead of the multi-start solve")
     add_local_option(p)
@@ -26,7 +26,15 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     arm = arm_from_args(args)
-    sol = optimize(arm, "ktop", accel=args.accel, jerk=args.jerk, qdot_max=args.velocity, seed=args.seed,
-                   procedure=args.procedure, local=args.local)
-    print(sol.to_json() if args.json else solution_summary(sol))
+    ball, flight = flight_from_args(args)
+    limits = limits_from_args(args)
+    sol = optimize(arm, "ktop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight,
+                   local=args.local)
+    if flight.name == "vacuum":
+        print(sol.to_json() if args.json else solution_summary(sol))
+        return 0
+    from simthrow.optimize.air import compare_with_vacuum
+
+    cmp = compare_with_vacuum(arm, "ktop", flight, limits=limits, seed=args.seed, air=sol)
+    print(to_json(air_solution_dict(sol, ball, flight, cmp)) if args.json else air_summary(sol, flight, cmp))
     return 0

@@ -3,12 +3,12 @@
 The MJCF file is the one source of truth. Position limits are the chain joints' ranges; the speed
 limits are the model's custom numeric ``velocity_limit`` (one value per chain joint, or one for all);
 a limit side file ``<model>.limits.toml`` next to the model may give (or override) per-joint
-``velocity``, ``acceleration`` and ``jerk`` limits:
+``velocity``, ``accel`` and ``jerk`` limits:
 
     site = "attachment_site"        # optional: the end-effector site
     [joints.shoulder_joint]
     velocity = 3.14159              # rad/s
-    acceleration = 10.0             # rad/s^2
+    accel = 10.0                    # rad/s^2
     jerk = 100.0                    # rad/s^3
 """
 
@@ -40,15 +40,25 @@ def mjcf_dir() -> Path:
     raise ModelError("the shipped MJCF models were not found (reinstall simthrow)")
 
 
+SCENE_PREFIX = "scene_"
+"""mjcf/scene_<arm>.xml: the throwing scene of a shipped arm, for the viewer (not an arm itself)."""
+
+
+def shipped_arms() -> tuple:
+    """Names of the shipped arms: the study's, then the other arm files in mjcf/ (scene files aside)."""
+    others = sorted(p.stem for p in mjcf_dir().glob("*.xml")
+                    if p.stem not in BUILTIN_ARMS and not p.stem.startswith(SCENE_PREFIX))
+    return tuple(BUILTIN_ARMS) + tuple(others)
+
+
 def builtin_model_path(name: str) -> Path:
-    """Path of a shipped model: a study arm ('rr', 'rrr', '6r') or another file stem in mjcf/."""
+    """Path of a shipped arm model: a study arm ('rr', 'rrr', '6r') or another arm file stem in mjcf/."""
     if name in BUILTIN_ARMS:
         return mjcf_dir() / BUILTIN_ARMS[name]
     path = mjcf_dir() / f"{name}.xml"
-    if path.is_file():
+    if path.is_file() and not name.startswith(SCENE_PREFIX):
         return path
-    shipped = list(BUILTIN_ARMS) + sorted(p.stem for p in mjcf_dir().glob("*.xml") if p.stem not in BUILTIN_ARMS)
-    raise ModelError(f"unknown arm {name!r}; choose one of {', '.join(shipped)} or give --model PATH")
+    raise ModelError(f"unknown arm {name!r}; choose one of {', '.join(shipped_arms())} or give --model PATH")
 
 
 def compile_spec(spec: mujoco.MjSpec, what: str) -> mujoco.MjModel:
@@ -62,6 +72,8 @@ def compile_spec(spec: mujoco.MjSpec, what: str) -> mujoco.MjModel:
 def load_spec(path: str | Path) -> mujoco.MjSpec:
     """Parse an MJCF file into an MjSpec; a missing or malformed file becomes a one-line ModelError."""
     path = Path(path)
+    if path.is_dir():
+        raise ModelError(f"model {str(path)!r} is a folder; give the path of an MJCF (.xml) file")
     if not path.is_file():
         raise ModelError(f"model file {str(path)!r} does not exist")
     try:
@@ -74,13 +86,17 @@ def _one_line(exc: Exception) -> str:
     return " ".join(str(exc).split())
 
 
+SIDE_FILE_ALIASES = {"acceleration": "accel"}
+"""Older side-file keys still read: ``acceleration`` is ``accel``."""
+
+
 @dataclass(frozen=True)
 class SideLimits:
     """Per-joint limits read from a side file; None where a joint gives none."""
 
     site: str | None
     velocity: dict
-    acceleration: dict
+    accel: dict
     jerk: dict
 
 
@@ -101,16 +117,19 @@ def read_side_file(path: str | Path) -> SideLimits:
     joints = data.get("joints", {})
     if not isinstance(joints, dict):
         raise LimitError(f"limit file {str(path)!r}: [joints] must be a table of joint names")
-    out = {"velocity": {}, "acceleration": {}, "jerk": {}}
+    out = {"velocity": {}, "accel": {}, "jerk": {}}
     for jname, table in joints.items():
         if not isinstance(table, dict):
             raise LimitError(f"limit file {str(path)!r}: joints.{jname} must be a table")
         for key in table:
-            if key not in out:
+            name = SIDE_FILE_ALIASES.get(key, key)
+            if name not in out:
                 raise LimitError(f"limit file {str(path)!r}: joints.{jname}.{key} is not a limit "
-                                 "(use velocity, acceleration, jerk)")
-            out[key][jname] = table[key]
-    return SideLimits(data.get("site"), out["velocity"], out["acceleration"], out["jerk"])
+                                 "(use velocity, accel, jerk)")
+            if jname in out[name]:
+                raise LimitError(f"limit file {str(path)!r}: joints.{jname} gives {name} twice")
+            out[name][jname] = table[key]
+    return SideLimits(data.get("site"), out["velocity"], out["accel"], out["jerk"])
 
 
 def side_file_for(path: Path) -> Path | None:
@@ -126,6 +145,9 @@ def side_file_for(path: Path) -> Path | None:
 class Arm:
     """A serial hinge arm: compiled model, chain to the end-effector site, limits.
 
+    The model is the arm as its file describes it (the shipped files hold the arm only); the scene
+    a throw is simulated in, with the ball and its grip, is :func:`simthrow.model.scene.build_scene`.
+
     ``limits.accel``/``limits.jerk`` hold the model's own acceleration/jerk limits (from a side file),
     or None; problems that need them take them from the caller.
     """
@@ -136,6 +158,29 @@ class Arm:
     limits: Limits
     spec: mujoco.MjSpec | None = None
     path: Path | None = None
+
+    def __getstate__(self) -> dict:
+        """Pickle support for worker processes. An MjSpec does not pickle: an arm read from a file
+        travels as that file's path (the worker parses the same file, so every number is the same);
+        an edited spec as its XML (MuJoCo writes numbers with limited digits there)."""
+        state = dict(self.__dict__)
+        spec = state.pop("spec")
+        from_file = state.pop("_spec_is_file", False) and self.path is not None
+        state["spec_source"] = None if spec is None else ("file", str(self.path)) if from_file else ("xml", spec.to_xml())
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        source = state.pop("spec_source")
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+        spec = None
+        if source is not None:
+            kind, text = source
+            spec = load_spec(text) if kind == "file" else mujoco.MjSpec.from_string(text)
+            if kind == "file":
+                object.__setattr__(self, "_spec_is_file", True)
+        object.__setattr__(self, "spec", spec)
 
     @property
     def n(self) -> int:
@@ -171,7 +216,9 @@ class Arm:
         site = site or (side.site if side else None)
         if site is None:
             raise ModelError(f"name the end-effector site of {path.name} (--site NAME)")
-        return cls.from_spec(spec, site, name=name or path.stem, side=side, path=path)
+        arm = cls.from_spec(spec, site, name=name or path.stem, side=side, path=path)
+        object.__setattr__(arm, "_spec_is_file", True)  # pickles as its path: exactly the same spec
+        return arm
 
     @classmethod
     def from_spec(cls, spec: mujoco.MjSpec, site: str, name: str = "arm", side: SideLimits | None = None,
@@ -217,10 +264,8 @@ def _limits_from_model(model: mujoco.MjModel, chain: SerialChain, side: SideLimi
             raise LimitError(f"{key} limit missing for joint(s) {', '.join(missing)}")
         return values
 
+    # None when the model gives no speed limits: resolve_limits then asks for --velocity
     velocity = per_joint("velocity", side.velocity if side else None, numeric("velocity_limit"))
-    if velocity is None:
-        raise LimitError("no joint velocity limits: add a custom numeric 'velocity_limit' to the model "
-                         "or a limit side file")
-    accel = per_joint("acceleration", side.acceleration if side else None, numeric("acceleration_limit"))
+    accel = per_joint("acceleration", side.accel if side else None, numeric("acceleration_limit"))
     jerk = per_joint("jerk", side.jerk if side else None, numeric("jerk_limit"))
-    return Limits(q_min=q_min, q_max=q_max, qdot_max=velocity, accel=accel, jerk=jerk)
+    return Limits(q_min=q_min, q_max=q_max, velocity=velocity, accel=accel, jerk=jerk)

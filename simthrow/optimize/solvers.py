@@ -91,13 +91,13 @@ def initial_guess(problem: ThrowProblem, procedure: str, rng: np.random.Generato
         return problem.random_states(rng, 1)[0]
     if strategy == "full_speed":
         x = problem.random_states(rng, 1)[0]
-        x[n:] = problem.limits.qdot_max
+        x[n:] = problem.limits.velocity
         return x
     if strategy == "speed_signs":
         x = problem.random_states(rng, 1)[0]
         signs = ((np.arange(2 ** n)[:, None] >> np.arange(n)) & 1) * 2.0 - 1.0
         cands = np.repeat(x[None, :], 2 ** n, axis=0)
-        cands[:, n:] = signs * problem.limits.qdot_max
+        cands[:, n:] = signs * problem.limits.velocity
         return _best(problem, cands, compiled)
     return _best(problem, problem.random_states(rng, size), compiled)
 
@@ -185,7 +185,7 @@ def room_edge_states(problem: ThrowProblem, rng: np.random.Generator, count: int
     u = rng.uniform(-1.0, 1.0, size=(count, problem.n))
     q = np.clip(centre + half * np.sign(u) * np.abs(u) ** CENTRE_POWER, lim.q_min, lim.q_max)
     room = np.minimum(q - lim.q_min, lim.q_max - q)
-    top = np.minimum(lim.qdot_max, max_speed_for_displacement(room, lim.accel, lim.jerk))
+    top = np.minimum(lim.velocity, max_speed_for_displacement(room, lim.accel, lim.jerk))
     signs = rng.choice(np.array([-1.0, 1.0]), size=(count, problem.n))
     return np.concatenate([q, signs * top], axis=1)
 
@@ -196,7 +196,7 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
     """Seeded multi-start solve aimed at the global optimum (Eq. 12 objective).
 
     Draws ``population`` random states and runs a local solve from each of the ``starts`` best (plus
-    any ``extra_guesses``); a KTOP also draws ``edge_population`` states of
+    any ``extra_guesses``); a KTOP in vacuum also draws ``edge_population`` states of
     :func:`room_edge_states` and solves from their ``edge_starts`` best. Returns the best feasible
     result. The same seed gives the same answer. See docs/solvers.md for why the KTOP needs the
     second population (its first one alone misses the 6R's optimum at 0.5 rad/s^2 for some seeds).
@@ -211,7 +211,7 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
         return [cands[i] for i in np.argsort(-values)[:count]]
 
     guesses = ranked(posed.random_states(rng, population), starts)
-    if posed.kind == "ktop" and edge_starts > 0:
+    if posed.kind == "ktop" and edge_starts > 0 and not posed.in_air:
         guesses += ranked(room_edge_states(posed, rng, edge_population), edge_starts)
     guesses += [np.asarray(g, dtype=float) for g in extra_guesses]
     best = None
