@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simthrow.optimize import _kernels
+from simthrow.optimize import _kernels, _sqp
 from simthrow.flight import vacuum as ballistics
 from simthrow.optimize.problems import Objective, ThrowProblem
 from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_procedure, run_procedure
@@ -45,6 +45,13 @@ def warm_up(problem: ThrowProblem) -> None:
     for objective in Objective:
         _kernels.objective_and_gradient(*arrays, x, objective.code, ballistics.G)
     _kernels.reach_and_gradient(*arrays, x, ballistics.G)
+    for posed in (problem, problem.variant(reach_constraint=True)):  # the compiled SQP's kernels
+        terms = posed.compiled_terms()
+        if terms is not None:
+            _sqp.solve_vacuum(terms, x, posed.lower, posed.upper, 2, 1e-12, 1e-12, 1e-10)
+            _sqp.best_of_vacuum(terms, x[None, :])
+            _sqp.values_vacuum(terms, x[None, :])
+            _sqp.constraint_violation_vacuum(terms, x)
 
 
 def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, trials,

@@ -215,6 +215,7 @@ def drag_objective_and_gradient(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, 
             w_after += qdot[k] * a
         grad[k] = gq
         grad[n + k] = gqd
+    return f, grad
 
 
 # --- loop twins for the compiled local solver --------------------------------------------------------
