@@ -459,10 +459,7 @@ def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol):
         F = -f
         gF = -g
         lam = lam_new
-        if h1 > 0.1 * h3:  # a step taken without sufficient decrease (across a jump of Eq. 12):
-            B = np.eye(nx)  # its curvature is meaningless; restart from the identity
-            fresh = True
-        elif sBs > 1e-300:
+        if sBs > 1e-300:  # (no restart after a step without sufficient decrease: see docs/solvers.md)
             fresh = False
             if sy < 0.2 * sBs:
                 theta = 0.8 * sBs / (sBs - sy)
