@@ -326,8 +326,12 @@ def _violation(c):
 
 
 @njit(cache=True)
-def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol):
+def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol, jump_restart=False):
     """The SQP loop (see the module docstring) on the problem :func:`evaluate_vacuum` computes.
+
+    jump_restart: also restart B from the identity after a step taken without sufficient decrease
+    (fewer iterations from guesses near the grazing edge of Eq. 12; SLSQP does not, and without it
+    the iterates follow SLSQP's more closely).
 
     Returns (x, f, iterations, status, evaluations).
     """
@@ -459,7 +463,10 @@ def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol):
         F = -f
         gF = -g
         lam = lam_new
-        if sBs > 1e-300:  # (no restart after a step without sufficient decrease: see docs/solvers.md)
+        if jump_restart and h1 > 0.1 * h3:  # a step taken without sufficient decrease (across the
+            B = np.eye(nx)  # jump of Eq. 12): its curvature is meaningless, restart from the identity
+            fresh = True
+        elif sBs > 1e-300:
             fresh = False
             if sy < 0.2 * sBs:
                 theta = 0.8 * sBs / (sBs - sy)

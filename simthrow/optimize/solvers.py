@@ -118,16 +118,18 @@ SQP_CTOL = 1e-10
 
 
 def solve_local(problem: ThrowProblem, x0, *, local: str = DEFAULT_LOCAL, maxiter: int = 200,
-                ftol: float = 1e-10) -> LocalResult:
+                ftol: float = 1e-10, jump_restart: bool = False) -> LocalResult:
     """One local solve from x0: the compiled SQP (local "sqp", where the problem has a compiled
     kernel) or SLSQP with exact gradients (local "slsqp", ftol its tolerance); the result is
-    clipped into the bounds."""
+    clipped into the bounds. jump_restart: the SQP restarts its quasi-Newton matrix after a step
+    without sufficient decrease (the default solve uses it: fewer iterations; the study's
+    procedures do not, which keeps their iterates close to SLSQP's; see docs/solvers.md)."""
     lower, upper = problem.lower, problem.upper
     x0 = np.clip(np.asarray(x0, dtype=float), lower, upper)
     terms = problem.compiled_terms() if check_local(local) == "sqp" else None
     if terms is not None:
         x, f, iterations, status, _ = _sqp.solve_vacuum(terms, x0, lower, upper, maxiter,
-                                                        SQP_FTOL, SQP_XTOL, SQP_CTOL)
+                                                        SQP_FTOL, SQP_XTOL, SQP_CTOL, jump_restart)
         f0 = _sqp.evaluate_vacuum(x0, terms)[0]
         return LocalResult(x=x, f=float(f), x_guess=x0, f_guess=float(f0), iterations=int(iterations),
                            converged=status == _sqp.CONVERGED)
@@ -216,7 +218,7 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
     guesses += [np.asarray(g, dtype=float) for g in extra_guesses]
     best = None
     for g in guesses:
-        r = solve_local(posed, g, local=local)
+        r = solve_local(posed, g, local=local, jump_restart=True)
         if terms is not None:
             violation = _sqp.constraint_violation_vacuum(terms, r.x)  # x is within the bounds
         else:
