@@ -187,6 +187,19 @@ def test_experiment_rsop_json(capsys):
         assert key in obj["rows"][0]
 
 
+def test_experiment_rsop_with_either_local_solver(capsys):
+    """--local picks the local solver; the same trials reach the same optimum with either, and the
+    JSON says which ran."""
+    best = {}
+    for local in ("sqp", "slsqp"):
+        assert main(["experiment", "rsop", "--arm", "rr", "--trials", "20", "--procedures", "opt9",
+                     "--jobs", "1", "--local", local, "--json"]) == 0
+        obj = json.loads(capsys.readouterr().out)
+        assert obj["local"] == local
+        best[local] = obj["rows"][0]["best"]
+    assert best["sqp"] == pytest.approx(best["slsqp"], rel=1e-6)
+
+
 def test_experiment_ktop_and_pendulum_write_outputs(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["experiment", "ktop", "--arm", "rr", "--trials", "3", "--accels", "10,1", "--jerk", "20",
@@ -222,6 +235,7 @@ def test_experiment_all_writes_the_results_page(tmp_path, capsys):
     (["experiment", "compare", "--arm", "rr", "--best-of", "2.5"], "whole numbers"),
     (["experiment", "all"], "needs --out"),
     (["experiment"], "required"),
+    (["experiment", "rsop", "--arm", "rr", "--local", "ipopt"], "invalid choice: 'ipopt'"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(capsys, argv, message):
     assert main(argv) == 2
