@@ -24,11 +24,21 @@ difference is left to the feedback (and shows as the ball-versus-site error at r
 
 Release
 -------
-Trajectory time and simulation time are aligned so that the release time t_R falls exactly on a step
-boundary: the rollout starts ``K`` steps before t_R (at t_R - K h <= -settle, the arm at rest at the
-start pose with the ball already in the grip), the weld is switched off (``data.eq_active``) at the
-start of step K, and that whole step and every later one are free flight. The ball state recorded at
-index K is the release state.
+Trajectory time and simulation time are aligned so that the planned release time t_R falls exactly
+on a step boundary: the rollout starts ``K`` steps before t_R (at t_R - K h <= -settle, the arm at
+rest at the start pose with the ball already in the grip), the weld is switched off
+(``data.eq_active``) at the start of step K, and that whole step and every later one are free
+flight. The ball state recorded at index K is the release state.
+
+A release at another instant t_a (a gripper's latency and jitter, :mod:`simthrow.simulate.release`)
+splits the step that contains it: with the weld on, MuJoCo steps the fraction ``f = t_a - t_k`` of
+the step (``model.opt.timestep`` set to f), the weld is switched off and the ball's state taken
+there, then the remaining ``h - f`` is stepped, both under the control of step k (a zero-order hold
+does not care where the step is cut). The release is then exact to the integrator's accuracy, not
+quantised to the timestep: snapping t_a to the nearest boundary instead would make an error of up
+to h/2 = 0.5 ms, 2.5 cm on the 6R's farthest throw (about 5 cm per ms). The rows stay on the
+regular grid; ``release_index`` is the row at the start of the split step and ``release_time`` is
+t_a. The grid (and every number of a release at t_R) is unchanged.
 
 Landing
 -------
@@ -95,7 +105,8 @@ class Rollout:
     to each chain joint over that step (``gear * gain * ctrl``, clamped to the actuators' force
     ranges); q_ref, qd_ref (T, n): the planned joint positions [rad] and speeds [rad/s] at those times.
 
-    Release: ``release_index``, ``release_time`` [s]; the ball centre's position [m] and velocity
+    Release: ``release_time`` [s] and ``release_index``, the row at the start of the step in which
+    the weld lets go (at that row itself unless the release splits the step); the ball centre's position [m] and velocity
     [m/s] there (``ball_release_*``), the site's (``site_release_*``, from the simulated joint state).
     Landing: ``landing_time`` [s] (trajectory time), ``landing_point`` (2,) [m] on z = 0,
     ``landing_index``: the row at the start of the step in which the ball lands.
@@ -124,6 +135,8 @@ class Rollout:
     dof_adr: np.ndarray = field(repr=False)
     ball_qpos_adr: int = field(repr=False)
     ball_dof_adr: int = field(repr=False)
+    release_joint_q: np.ndarray | None = field(default=None, repr=False)
+    release_joint_qd: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def q(self) -> np.ndarray:
@@ -142,13 +155,14 @@ class Rollout:
 
     @property
     def release_q(self) -> np.ndarray:
-        """Simulated joint positions (n,) [rad] at the release."""
-        return self.q[self.release_index]
+        """Simulated joint positions (n,) [rad] at the release (inside the step that starts at
+        ``release_index`` when the release splits that step)."""
+        return self.q[self.release_index] if self.release_joint_q is None else self.release_joint_q
 
     @property
     def release_qd(self) -> np.ndarray:
         """Simulated joint speeds (n,) [rad/s] at the release."""
-        return self.qd[self.release_index]
+        return self.qd[self.release_index] if self.release_joint_qd is None else self.release_joint_qd
 
     @property
     def n_steps(self) -> int:
@@ -269,14 +283,25 @@ naive zero-order hold; kept to measure the difference, see docs/validation.md)."
 def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = None,
              integrator: str | None = None, release_offset: int = 0, gains: Gains = Gains(), feedforward: str = "midpoint",
              settle: float = 0.05, max_flight: float = 10.0, ball: str = BALL_BODY,
-             weld: str = GRIP) -> Rollout:
+             weld: str = GRIP, release_time: float | None = None, controller=None, stream=None,
+             release_on_state: bool = False) -> Rollout:
     """Execute ``trajectory`` with the arm's model (or a copy with another ``timestep`` [s] or
     ``integrator``, see :func:`prepare_model`) and throw the ball.
 
     The arm rests at the start pose for at least ``settle`` [s] before the motion starts; the weld is
     switched off at the release step, or ``release_offset`` steps later (negative: earlier; for tests
-    of the timing); the rollout ends at the first step boundary at which the ball has landed and the
-    trajectory is over. ``max_flight`` [s]: how long after the release the ball may take to land.
+    of the timing), or at the trajectory time ``release_time`` [s] (any instant: the step that
+    contains it is split, see the module docstring); the rollout ends at the first step boundary at
+    which the ball has landed and the trajectory is over. ``max_flight`` [s]: how long after the
+    release the ball may take to land.
+
+    controller: None for computed torque (the module docstring), or a
+    :class:`simthrow.simulate.control.PositionControl`: the trajectory sampled at its rate (or the
+    given ``stream``, a :class:`simthrow.export.stream.Stream`) tracked by joint position servos.
+    release_on_state: let go when the measured joints reach the release state (the projection of
+    ``q - q_R`` on ``qdot_R`` crosses zero, predicted within the step and split there) instead of at
+    a time.
+
     Raises SimulationError on any MuJoCo warning, a non-finite state, or a ball that does not land;
     ModelError if the model is not a throwing scene (:func:`simthrow.model.scene.find_ball`).
     """
@@ -288,22 +313,49 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
         raise SimthrowError(f"max_flight must be finite and positive, got {max_flight}")
     if feedforward not in FEEDFORWARDS:
         raise SimthrowError(f"unknown feedforward {feedforward!r}; use one of {', '.join(FEEDFORWARDS)}")
+    if release_time is not None and (release_offset or release_on_state):
+        raise SimthrowError("give a release time, a release offset or release_on_state, not several")
+    if release_time is not None and not math.isfinite(float(release_time)):
+        raise SimthrowError(f"release time must be finite, got {release_time}")
     model = prepare_model(arm, timestep, integrator)
     h = float(model.opt.timestep)
     scene = find_ball(model, arm.chain, body=ball, weld=weld)
-    motors = _chain_motors(model, arm)
+    inv = InverseDynamics(model, arm, scene)
+    servo = None
+    if controller is None:
+        motors = _chain_motors(model, arm)
+        act_ids, torque_of = motors.ids, None
+    else:
+        from simthrow.export.stream import sample_stream
+        from simthrow.simulate.control import StreamServo
+        from simthrow.simulate.dynamics import torque_limits
+
+        if stream is None:
+            stream = sample_stream(trajectory, controller.rate)
+        limit = torque_limits(arm)
+        servo = StreamServo(controller, stream, model, arm, inv, np.full(arm.n, np.inf) if limit is None else limit)
+        act_ids = servo.ids
     chain = arm.chain
     qadr, vadr = chain.qpos_adr, chain.dof_adr
     bq, bv = scene.qpos_adr, scene.dof_adr
     t_r = float(trajectory.release_time)
 
-    # Step k starts at trajectory time t_r + (k - k_release) h: the release is a step boundary.
+    # Step k starts at trajectory time t_r + (k - k_release) h: the planned release is a step boundary.
     k_release = int(math.ceil((t_r + settle) / h - 1e-9))
-    k_free = k_release + int(release_offset)
+    split = 0.0  # [s] part of step k_free before the release (0: the release is at its start)
+    if release_time is None:
+        k_free = k_release + int(release_offset)
+    else:
+        x = k_release + (float(release_time) - t_r) / h
+        k_free = int(math.floor(x + 1e-9))
+        split = (x - k_free) * h if x - k_free > 1e-9 else 0.0
     if k_free < 0:
-        raise SimthrowError(f"release offset {release_offset} puts the release before the rollout starts")
+        raise SimthrowError(f"the release at t = {t_r + (k_free - k_release) * h:.4f} s falls before the rollout "
+                            f"starts ({-settle:g} s before the motion); give a larger settle time")
     k_end_traj = k_release + int(math.ceil((trajectory.duration - t_r) / h - 1e-9))
     k_max = max(k_end_traj, k_free + int(math.ceil(max_flight / h)))
+    if release_on_state:
+        k_free = k_max + 1  # not yet known
     times = t_r + (np.arange(k_max + 1) - k_release) * h
 
     # Reference at the step starts (feedback) and the feedforward state of each step.
@@ -314,7 +366,6 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
         qdd_ff[:-1] = (qd_ref[1:] - qd_ref[:-1]) / h
     else:
         q_ff, qd_ff, qdd_ff = q_ref, qd_ref, qdd_ref
-    inv = InverseDynamics(model, arm, scene)
 
     data = mujoco.MjData(model)
     data.qpos[:] = model.qpos0
@@ -334,40 +385,91 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
     torque_log = np.empty((rows, arm.n))
     kp, kd = gains.kp, gains.kd
     gravity = model.opt.gravity.copy()
-    ball_release = site_release = landing = None
+    ball_release = site_release = landing = joint_release = None
+    t_release = None
     z_prev = None
+    flight_start = None  # (trajectory time, ball centre position, velocity) of the current free step start
+    q_rel = np.asarray(trajectory.q_release, dtype=float)
+    qd_rel = np.asarray(trajectory.qdot_release, dtype=float)
+    qd_rel2 = float(qd_rel @ qd_rel)
+
+    def let_go(t):
+        nonlocal ball_release, site_release, joint_release, t_release, z_prev
+        data.eq_active[scene.weld_id] = 0
+        ball_release = _ball_centre_state(scene, data.qpos[bq:bq + 7], data.qvel[bv:bv + 6])
+        p, v = chain.release(data.qpos[qadr], data.qvel[vadr])
+        site_release = (p[0], v[0])
+        joint_release = (data.qpos[qadr].copy(), data.qvel[vadr].copy())
+        z_prev = ball_release[0][2]
+        t_release = t
+
+    def step(dt):
+        if dt == h:
+            mujoco.mj_step(model, data)
+            return
+        model.opt.timestep = dt
+        try:
+            mujoco.mj_step(model, data)
+        finally:
+            model.opt.timestep = h
+
     k = 0
     with _captured_warnings() as warning_texts:
         while True:
             qpos_log[k] = data.qpos
             qvel_log[k] = data.qvel
-            if k == k_free:
-                data.eq_active[scene.weld_id] = 0
-                ball_release = _ball_centre_state(scene, data.qpos[bq:bq + 7], data.qvel[bv:bv + 6])
-                p, v = chain.release(data.qpos[qadr], data.qvel[vadr])
-                site_release = (p[0], v[0])
-                z_prev = ball_release[0][2]
-            tau, mass = inv(q_ff[k], qd_ff[k], qdd_ff[k], held=k < k_free)
-            tau += mass @ (kp * (q_ref[k] - data.qpos[qadr]) + kd * (qd_ref[k] - data.qvel[vadr]))
-            ctrl = tau / motors.gain
-            if motors.ctrl_limited:
-                ctrl = np.clip(ctrl, motors.ctrl_lo, motors.ctrl_hi)
-            ctrl_log[k, motors.ids] = ctrl
-            torque_log[k] = _applied(ctrl, motors) if motors.force_limited else ctrl * motors.gain
+            if release_on_state and t_release is None and qd_rel2 > 0:
+                s_now = float(qd_rel @ (data.qpos[qadr] - q_rel)) / qd_rel2  # [s] to the release state
+                ds = float(qd_rel @ data.qvel[vadr]) / qd_rel2
+                if s_now >= 0.0:
+                    k_free, split = k, 0.0
+                elif ds > 0 and s_now + ds * h > 0.0:
+                    k_free, split = k, -s_now / ds
+            if k == k_free and split == 0.0:
+                let_go(times[k])
+            if k > k_free or (k == k_free and split == 0.0):
+                flight_start = (times[k],) + _ball_centre_state(scene, qpos_log[k, bq:bq + 7], qvel_log[k, bv:bv + 6])
+            def control(held):
+                if servo is not None:
+                    return servo(times[k], data.qpos[qadr], data.qvel[vadr], held)
+                tau, mass = inv(q_ff[k], qd_ff[k], qdd_ff[k], held=held)
+                tau += mass @ (kp * (q_ref[k] - qpos_log[k, qadr]) + kd * (qd_ref[k] - qvel_log[k, vadr]))
+                ctrl = tau / motors.gain
+                if motors.ctrl_limited:
+                    ctrl = np.clip(ctrl, motors.ctrl_lo, motors.ctrl_hi)
+                return ctrl, _applied(ctrl, motors) if motors.force_limited else ctrl * motors.gain
+
+            ctrl, applied = control(k < k_free or (k == k_free and split > 0.0))
+            ctrl_log[k, act_ids] = ctrl
+            torque_log[k] = applied
             if (landing is not None and k >= k_end_traj) or k == k_max:
                 break
-            data.ctrl[motors.ids] = ctrl
-            mujoco.mj_step(model, data)
+            data.ctrl[act_ids] = ctrl
+            if k == k_free and split > 0.0:
+                step(split)
+                if data.warning.number.any():
+                    _raise_warning(data, times[k] + split, warning_texts)
+                let_go(times[k] + split)
+                flight_start = (times[k] + split,) + ball_release
+                # the rest of the step: the same feedback, the feedforward (or gravity compensation)
+                # without the ball, as after a release on a step boundary
+                data.ctrl[act_ids] = control(False)[0]
+                step(h - split)
+            else:
+                step(h)
             if data.warning.number.any():  # mj_step's own checks flag a non-finite state as a warning
                 _raise_warning(data, times[k + 1], warning_texts)
-            if landing is None and k >= k_free:
+            if landing is None and t_release is not None:
                 z_new = _ball_centre_z(scene, data.qpos)
                 if z_prev > 0.0 >= z_new:  # the downward crossing (a release below z = 0 first rises through it)
-                    p0, v0 = _ball_centre_state(scene, qpos_log[k, bq:bq + 7], qvel_log[k, bv:bv + 6])
-                    tc = _crossing(p0[2], v0[2], float(gravity[2]), h)
-                    landing = (k, times[k] + tc, p0[:2] + v0[:2] * tc + 0.5 * gravity[:2] * tc * tc)
+                    t0, p0, v0 = flight_start
+                    tc = _crossing(p0[2], v0[2], float(gravity[2]), times[k] + h - t0)
+                    landing = (k, t0 + tc, p0[:2] + v0[:2] * tc + 0.5 * gravity[:2] * tc * tc)
                 z_prev = z_new
             k += 1
+    if t_release is None:
+        raise SimulationError("the arm never reached the release state" if release_on_state else
+                              "the release falls after the end of the rollout")
     if landing is None:
         raise SimulationError(f"the ball did not come down to the landing plane within {max_flight:g} s "
                               "of the release")
@@ -376,12 +478,12 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
     return Rollout(
         model=model, timestep=h, times=times[:last], qpos=qpos_log[:last], qvel=qvel_log[:last],
         ctrl=ctrl_log[:last], joint_torque=torque_log[:last], q_ref=q_ref[:last], qd_ref=qd_ref[:last],
-        release_index=k_free, release_time=float(times[k_free]),
+        release_index=k_free, release_time=float(t_release),
         ball_release_position=np.array(ball_release[0]), ball_release_velocity=np.array(ball_release[1]),
         site_release_position=np.array(site_release[0]), site_release_velocity=np.array(site_release[1]),
         landing_index=int(landing[0]), landing_time=float(landing[1]), landing_point=np.array(landing[2]),
         joint_names=arm.joint_names, qpos_adr=qadr.copy(), dof_adr=vadr.copy(), ball_qpos_adr=bq,
-        ball_dof_adr=bv)
+        ball_dof_adr=bv, release_joint_q=joint_release[0], release_joint_qd=joint_release[1])
 
 
 def _applied(ctrl: np.ndarray, motors: _Motors) -> np.ndarray:

@@ -1,0 +1,90 @@
+"""A throw trajectory as the stream of samples a robot controller takes (spec section 10).
+
+A controller takes one sample every 1/rate seconds and holds or interpolates it. The release must
+fall on a sample (the gripper command is timed from it), so the grid is anchored at the release:
+sample m is at trajectory time ``t_m = t_R + (m - m_R) / rate`` with ``m_R = ceil(t_R rate)``. The
+first sample, ``t_0 = t_R - m_R / rate``, lies in (-1/rate, 0]: the arm rests at the start pose
+there (the trajectory is constant before 0), so the stream starts at rest; the last sample is the
+first one at or after the trajectory's end, again at rest. The stream's own clock starts at the
+first sample: ``time = m / rate`` and the release is at ``m_R / rate``, an exact multiple of the
+period. Positions, velocities and accelerations are the planned trajectory's exact values at the
+sample instants (right-continuous where the acceleration jumps).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from simthrow.errors import InputError
+
+
+def check_rate(rate) -> float:
+    """A controller rate [Hz]: finite and positive (InputError otherwise)."""
+    try:
+        r = float(rate)
+    except (TypeError, ValueError):
+        raise InputError(f"rate must be a number [Hz], got {rate!r}") from None
+    if not (math.isfinite(r) and r > 0):
+        raise InputError(f"rate must be finite and positive [Hz], got {rate}")
+    return r
+
+
+@dataclass(frozen=True, eq=False)
+class Stream:
+    """Samples of a throw at a controller rate.
+
+    rate [Hz]; time (M,) [s] from the first sample (``m / rate``); offset [s]: trajectory time of the
+    first sample (in (-1/rate, 0]), so trajectory time = time + offset; positions, velocities,
+    accelerations (M, n) [rad, rad/s, rad/s^2]; release_index: the release sample; release_time
+    [s]: its stream time (``release_index / rate``).
+    """
+
+    rate: float
+    time: np.ndarray
+    offset: float
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    release_index: int
+
+    def __post_init__(self):
+        for name in ("time", "positions", "velocities", "accelerations"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def release_time(self) -> float:
+        return self.release_index / self.rate
+
+    @property
+    def trajectory_time(self) -> np.ndarray:
+        """Trajectory time [s] of each sample."""
+        return self.time + self.offset
+
+    @property
+    def n(self) -> int:
+        return self.positions.shape[1]
+
+    def with_commands(self, positions, velocities) -> "Stream":
+        """The same grid with other position and velocity commands (e.g. a corrected stream)."""
+        return Stream(rate=self.rate, time=self.time, offset=self.offset, positions=positions,
+                      velocities=velocities, accelerations=self.accelerations,
+                      release_index=self.release_index)
+
+
+def sample_stream(trajectory, rate) -> Stream:
+    """The stream of ``trajectory`` at ``rate`` [Hz] (see the module docstring)."""
+    rate = check_rate(rate)
+    t_r = float(trajectory.release_time)
+    m_r = int(math.ceil(t_r * rate - 1e-9))
+    m_end = m_r + int(math.ceil((float(trajectory.duration) - t_r) * rate - 1e-9))
+    m = np.arange(m_end + 1)
+    t = t_r + (m - m_r) / rate
+    q, qd, qdd = trajectory.sample(t)
+    q[m_r], qd[m_r] = trajectory.q_release, trajectory.qdot_release  # exact, not re-evaluated
+    return Stream(rate=rate, time=m / rate, offset=t_r - m_r / rate, positions=q, velocities=qd,
+                  accelerations=qdd, release_index=m_r)

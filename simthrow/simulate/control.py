@@ -1,0 +1,227 @@
+"""The robot's own control interface: a stream of joint positions tracked by joint position servos
+(spec section 10), instead of simthrow's model-exact computed torque.
+
+Interface
+---------
+The planned trajectory is sampled at the controller rate (:func:`simthrow.export.stream.sample_stream`,
+the release on a sample) and each sample is *held* until the next one arrives (``interpolation =
+"hold"``, what UR's ``servoJ`` and libfranka's joint position interface receive: one set-point per
+cycle), or interpolated linearly between samples (``"linear"``, what ROS 2's
+joint_trajectory_controller does between trajectory points, up to its spline order). The joint servo
+itself runs every simulation step (1 ms), as a robot's inner joint loop runs at least as fast as its
+command stream.
+
+Servo law (``PositionControl``, on the model's motors)
+-----------------------------------------------------
+    tau = Kp (q_cmd - q) + Kd (qd_cmd - qd) + g(q),  clipped to the actuators' force range
+
+with the sample's velocity as feedforward (``velocity_feedforward``; without it the damping acts on
+-qd) and gravity compensation g(q) of the arm with the ball as a known payload until the release
+(``gravity_compensation``), as both vendors' controllers do. There is no acceleration feedforward:
+a position interface does not take one. Gains are per joint, fixed for the throw:
+``Kp_i = I_i w^2`` and ``Kd_i = 2 zeta w I_i``, with I_i the joint's own inertia (the diagonal of the
+mass matrix, armature included, with the ball held) at the start pose, natural frequency w
+(``ServoGains.frequency``) and damping ratio zeta. The default w = 80 rad/s (12.7 Hz) sits in the
+60-100 rad/s band of a stiff industrial joint position loop; for the Panda's joint 1 at its start
+pose it gives Kp of the order of Franka's own joint-impedance stiffness (libfranka's examples set
+3000 N m/rad on joints 1-3 with ``setJointImpedance``); the report prints the gains it used.
+
+The model's own position actuators
+----------------------------------
+A model whose chain actuators are all MuJoCo position servos (fixed gain kp, affine bias
+``-kp q - kv qd``; Menagerie's arms are built so) is validated as it is: with
+``PositionControl(own_actuators=True)`` (the default whenever the model has them) ``ctrl = q_cmd``
+and the model's servo, its joint damping and its force range do the tracking; simthrow adds
+nothing. For computed torque such a model's actuators are swapped for motors (gear kept, force
+range kept) on a copy: :func:`with_motors`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from simthrow.errors import InputError, ModelError
+from simthrow.export.stream import Stream, check_rate
+from simthrow.model.scene import chain_motors
+
+INTERPOLATIONS = ("hold", "linear")
+"""How the servo's set-point goes from one stream sample to the next."""
+
+
+@dataclass(frozen=True)
+class ServoGains:
+    """Joint position servo: natural frequency [rad/s] and damping ratio of each joint with its own
+    inertia (``Kp = I w^2`` [N m/rad], ``Kd = 2 zeta w I`` [N m s/rad])."""
+
+    frequency: float = 80.0
+    damping: float = 1.0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.frequency) and self.frequency > 0):
+            raise InputError(f"servo frequency must be finite and positive [rad/s], got {self.frequency}")
+        if not (math.isfinite(self.damping) and self.damping >= 0):
+            raise InputError(f"servo damping ratio must be finite and >= 0, got {self.damping}")
+
+
+@dataclass(frozen=True)
+class PositionControl:
+    """A position-streaming controller: ``rate`` [Hz] of the command stream, ``interpolation`` of
+    the set-point between samples, the servo ``gains`` and its feedforwards, and
+    ``own_actuators``: use the model's own position actuators (None: when it has them)."""
+
+    rate: float = 1000.0
+    interpolation: str = "hold"
+    gains: ServoGains = ServoGains()
+    velocity_feedforward: bool = True
+    gravity_compensation: bool = True
+    own_actuators: bool | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "rate", check_rate(self.rate))
+        if self.interpolation not in INTERPOLATIONS:
+            raise InputError(f"unknown interpolation {self.interpolation!r}; use one of {', '.join(INTERPOLATIONS)}")
+
+    def to_dict(self) -> dict:
+        return {"controller": "position", "rate": self.rate, "interpolation": self.interpolation,
+                "frequency": self.gains.frequency, "damping": self.gains.damping,
+                "velocity_feedforward": self.velocity_feedforward,
+                "gravity_compensation": self.gravity_compensation}
+
+
+def is_position_actuator(model: mujoco.MjModel, a: int) -> bool:
+    """True for a MuJoCo position servo: force = kp ctrl - kp q - kv qd on its joint."""
+    return (model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE
+            and model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
+            and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
+            and model.actuator_gainprm[a, 0] > 0
+            and abs(model.actuator_biasprm[a, 1] + model.actuator_gainprm[a, 0]) <= 1e-12 * model.actuator_gainprm[a, 0]
+            and model.actuator_biasprm[a, 0] == 0.0)
+
+
+def is_motor(model: mujoco.MjModel, a: int) -> bool:
+    return (model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE
+            and model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
+            and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE)
+
+
+def chain_actuators(model: mujoco.MjModel, arm) -> np.ndarray:
+    """The one actuator of each chain joint (ModelError if a joint has none or several)."""
+    ids = []
+    for jname, acts in zip(arm.joint_names, chain_motors(model, arm.chain)):
+        if len(acts) != 1:
+            raise ModelError(f"chain joint {jname!r} has {len(acts) or 'no'} actuator(s); it needs exactly one")
+        ids.append(acts[0])
+    return np.array(ids)
+
+
+def has_position_actuators(model: mujoco.MjModel, arm) -> bool:
+    """True when every chain joint is driven by a MuJoCo position servo."""
+    try:
+        ids = chain_actuators(model, arm)
+    except ModelError:
+        return False
+    return all(is_position_actuator(model, int(a)) for a in ids)
+
+
+def with_motors(arm):
+    """(arm, swapped): the arm itself and () when its chain actuators are motors; else the same arm
+    in a copy of its model whose non-motor chain actuators became motors (gear and force range kept,
+    control unlimited), and the names of the actuators swapped. The user's file is not touched."""
+    from simthrow.model.arm import Arm, compile_spec
+    from simthrow.model.kinematics import SerialChain
+
+    model = arm.model
+    acts = [a for group in chain_motors(model, arm.chain) for a in group]
+    swap = [a for a in acts if not is_motor(model, a)]
+    if not swap:
+        return arm, ()
+    if arm.spec is None:
+        raise ModelError(f"arm {arm.name!r} has non-motor actuators and no MjSpec to swap them on")
+    spec = arm.spec.copy()
+    names = []
+    for a in swap:
+        name = model.actuator(a).name
+        if not name:
+            raise ModelError(f"actuator #{a} has no name; name it so it can be swapped for a motor")
+        act = spec.actuator(name)
+        act.dyntype = mujoco.mjtDyn.mjDYN_NONE
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.gainprm[:] = 0.0
+        act.gainprm[0] = 1.0
+        act.biastype = mujoco.mjtBias.mjBIAS_NONE
+        act.biasprm[:] = 0.0
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        names.append(name)
+    compiled = compile_spec(spec, f"model {arm.name!r} with motors")
+    chain = SerialChain(compiled, arm.chain.site)
+    return Arm(name=arm.name, model=compiled, chain=chain, limits=arm.limits, spec=spec, path=arm.path), tuple(names)
+
+
+class StreamServo:
+    """The servo of one rollout: the stream's set-points at any simulation time and the control
+    that tracks them. Built by the rollout (which owns the model, the data and the ball)."""
+
+    def __init__(self, control: PositionControl, stream: Stream, model: mujoco.MjModel, arm, inverse,
+                 torque_limit: np.ndarray):
+        self.control = control
+        self.stream = stream
+        self.t_samples = stream.trajectory_time
+        self.q_cmd = stream.positions
+        self.qd_cmd = stream.velocities
+        self.ids = chain_actuators(model, arm)
+        own = control.own_actuators
+        position_model = all(is_position_actuator(model, int(a)) for a in self.ids)
+        if own is None:
+            own = position_model
+        if own and not position_model:
+            bad = [model.actuator(int(a)).name for a in self.ids if not is_position_actuator(model, int(a))]
+            raise ModelError(f"actuator(s) {', '.join(bad)} are not position servos; use the PD servo "
+                             "(own_actuators False) on motors")
+        if not own and not all(is_motor(model, int(a)) for a in self.ids):
+            raise ModelError("the PD servo drives motors; this model's chain actuators are not motors "
+                             "(simthrow.simulate.control.with_motors swaps them)")
+        self.own = bool(own)
+        self.inverse = inverse
+        self.torque_limit = np.asarray(torque_limit, dtype=float)  # [N m] at the joint, inf where none
+        self.gear = model.actuator_gear[self.ids, 0].copy()
+        self.gain = self.gear * model.actuator_gainprm[self.ids, 0]
+        n = arm.n
+        self._zero = np.zeros(n)
+        if self.own:
+            self.kp = model.actuator_gainprm[self.ids, 0] * self.gear ** 2
+            self.kd = -model.actuator_biasprm[self.ids, 2] * self.gear ** 2
+        else:
+            _, mass = inverse(stream.positions[0], np.zeros(n), np.zeros(n), held=True)
+            inertia = np.diag(mass).copy()
+            w, z = control.gains.frequency, control.gains.damping
+            self.kp = inertia * w * w
+            self.kd = 2.0 * z * w * inertia
+
+    def setpoint(self, t: float) -> tuple:
+        """Commanded (q, qd) at trajectory time t [s]."""
+        ts = self.t_samples
+        i = int(np.searchsorted(ts, t + 1e-9, side="right")) - 1
+        i = min(max(i, 0), len(ts) - 1)
+        if self.control.interpolation == "hold" or i == len(ts) - 1:
+            return self.q_cmd[i], self.qd_cmd[i]
+        s = (t - ts[i]) / (ts[i + 1] - ts[i])
+        return ((1 - s) * self.q_cmd[i] + s * self.q_cmd[i + 1],
+                (1 - s) * self.qd_cmd[i] + s * self.qd_cmd[i + 1])
+
+    def __call__(self, t: float, q: np.ndarray, qd: np.ndarray, held: bool) -> tuple:
+        """(ctrl of the chain actuators, joint torque [N m] they apply) at time t and state (q, qd)."""
+        q_c, qd_c = self.setpoint(t)
+        if self.own:
+            ctrl = q_c / self.gear
+            tau = self.kp * (q_c - q) - self.kd * qd
+            return ctrl, np.clip(tau, -self.torque_limit, self.torque_limit)
+        v_ref = qd_c if self.control.velocity_feedforward else 0.0
+        tau = self.kp * (q_c - q) + self.kd * (v_ref - qd)
+        if self.control.gravity_compensation:
+            tau = tau + self.inverse(q, self._zero, self._zero, held=held)[0]
+        tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        return tau / self.gain, tau

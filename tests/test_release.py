@@ -1,0 +1,158 @@
+"""Release timing: the gripper's latency and jitter, the split release step, and the linear
+prediction of spec section 8 (checked against rollouts and against finite differences)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from simthrow.errors import InputError
+from simthrow.flight.vacuum import VACUUM
+from simthrow.model.arm import Arm
+from simthrow.optimize.solve import optimize
+from simthrow.simulate.release import (ReleaseTiming, held_ball_state, hermite, landings_from,
+                                       release_sensitivity, trajectory_sensitivity)
+from simthrow.simulate.rollout import simulate
+from simthrow.trajectory.throw import plan_throw
+
+
+@pytest.fixture(scope="module")
+def throw6r(arms):
+    arm = arms["6r"]
+    sol = optimize(arm, "ktop", accel=10.0, jerk=100.0, seed=0)
+    traj = plan_throw(sol.q, sol.qdot, sol.limits())
+    return arm, sol, traj, simulate(arm, traj)
+
+
+def test_release_timing_rejects_negative_or_non_finite_times():
+    for bad in ({"latency": -0.01}, {"jitter": -1e-3}, {"latency": math.nan}, {"jitter": math.inf}):
+        with pytest.raises(InputError):
+            ReleaseTiming(**bad)
+    with pytest.raises(InputError):
+        ReleaseTiming(compensate="yes")
+
+
+def test_command_and_release_times_follow_the_latency():
+    late = ReleaseTiming(latency=0.068).event(0.4)
+    assert late.command_time == 0.4 and late.actual_release_time == pytest.approx(0.468, abs=1e-15)
+    early = ReleaseTiming(latency=0.068, compensate=True).event(0.4)
+    assert early.command_time == pytest.approx(0.332, abs=1e-15)
+    assert early.actual_release_time == pytest.approx(0.4, abs=1e-15)
+    assert set(early.to_dict()) == {"latency", "jitter", "compensated", "command_time", "actual_release_time"}
+
+
+def test_jitter_draws_are_seeded_and_have_the_given_spread():
+    timing = ReleaseTiming(latency=0.05, jitter=0.006, compensate=True)
+    a, b = timing.draw(1.0, 7), timing.draw(1.0, 7)
+    assert a == b
+    errors = np.array([timing.draw(1.0, np.random.default_rng([3, i])).delay for i in range(4000)])
+    assert abs(errors.mean()) < 4 * 0.006 / math.sqrt(4000)
+    assert errors.std() == pytest.approx(0.006, rel=0.05)
+    assert ReleaseTiming(latency=0.05).draw(1.0, 1).delay == pytest.approx(0.05, abs=1e-15)
+
+
+def test_compensation_removes_the_latency_error_when_there_is_no_jitter(throw6r):
+    arm, sol, traj, on_time = throw6r
+    planned = np.array(sol.landing)
+    latency = 0.068  # a common parallel gripper (spec section 8)
+    comp = ReleaseTiming(latency=latency, compensate=True).event(traj.release_time)
+    late = ReleaseTiming(latency=latency).event(traj.release_time)
+    r_comp = simulate(arm, traj, release_time=comp.actual_release_time)
+    r_late = simulate(arm, traj, release_time=late.actual_release_time)
+    miss_comp = np.linalg.norm(r_comp.landing_point - planned)
+    miss_late = np.linalg.norm(r_late.landing_point - planned)
+    # the compensated release is the planned one: the same rollout to rounding
+    np.testing.assert_allclose(r_comp.landing_point, on_time.landing_point, rtol=0, atol=1e-9)
+    assert miss_comp < 1e-4
+    assert miss_late > 0.5  # 68 ms late, braking: the ball falls metres short
+    assert r_late.release_time == pytest.approx(traj.release_time + latency, abs=1e-12)
+
+
+def test_a_release_between_steps_leaves_the_earlier_rows_unchanged_and_flies_free_after(throw6r):
+    arm, sol, traj, on_time = throw6r
+    t = traj.release_time + 0.37e-3
+    r = simulate(arm, traj, release_time=t)
+    k = r.release_index
+    assert r.times[k] < t < r.times[k + 1] and r.release_time == t
+    np.testing.assert_array_equal(r.qpos[:k + 1], on_time.qpos[:k + 1])  # causality
+    # every whole step after the split is free flight: velocity changes by g h exactly
+    v = r.qvel[:, r.ball_dof_adr:r.ball_dof_adr + 3]
+    dv = np.diff(v[k + 1:r.landing_index + 1], axis=0)
+    np.testing.assert_allclose(dv, np.broadcast_to([0, 0, -9.81 * r.timestep], dv.shape), rtol=0, atol=1e-12)
+    # and the landing is the parabola from the ball's state at the split instant
+    p, vel = r.ball_release_position, r.ball_release_velocity
+    np.testing.assert_allclose(r.landing_point, VACUUM.landing(p, vel).point, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("dt", [-2.0e-4, 1.3e-4, 2.5e-4])
+def test_landing_shift_of_a_small_release_time_error_agrees_with_the_linear_prediction(throw6r, dt):
+    arm, sol, traj, on_time = throw6r
+    sens = trajectory_sensitivity(arm.chain, traj)
+    shift = simulate(arm, traj, release_time=traj.release_time + dt).landing_point - on_time.landing_point
+    predicted = sens.shift(dt)
+    # second-order term ~0.6 mm/ms^2 and the weld's ~0.02 mm/s of ball-versus-site noise
+    assert np.linalg.norm(shift - predicted) < 0.02 * np.linalg.norm(predicted) + 5e-5
+    assert np.linalg.norm(predicted) > 5e-3  # about 5 cm per ms on this throw
+
+
+def test_prediction_equals_finite_differences_of_the_planned_kinematics(arms):
+    """dd/dt against central differences of the landing of the planned site state along the
+    trajectory; with acceleration limits only (the joint acceleration jumps at the release) the
+    one-sided differences give the two one-sided slopes."""
+    for arm, jerk in ((arms["6r"], 100.0), (arms["rrr"], None)):
+        sol = optimize(arm, "ktop", accel=10.0, jerk=jerk, seed=0)
+        traj = plan_throw(sol.q, sol.qdot, sol.limits())
+        sens = trajectory_sensitivity(arm.chain, traj)
+
+        def landing(t):
+            q, qd, _ = traj.sample(np.array([t]))
+            p, v = arm.chain.release(q, qd)
+            return VACUUM.landing(p[0], v[0]).point
+
+        t_r, e = traj.release_time, 1e-6
+        after = (landing(t_r + e) - landing(t_r)) / e
+        before = (landing(t_r) - landing(t_r - e)) / e
+        np.testing.assert_allclose(after, sens.dd_dt_after, rtol=0, atol=1e-4 * np.linalg.norm(sens.dd_dt_after))
+        np.testing.assert_allclose(before, sens.dd_dt_before, rtol=0, atol=1e-4 * np.linalg.norm(sens.dd_dt_before))
+        if jerk is None:
+            assert np.linalg.norm(sens.dd_dt_after - sens.dd_dt_before) > 1.0  # the jump is real
+
+
+def test_speed_scale_sensitivity_and_spread_formula(arms):
+    arm = arms["rrr"]
+    sol = optimize(arm, "ktop", accel=10.0, jerk=100.0, seed=0)
+    sens = release_sensitivity(arm.chain, sol.q, sol.qdot)
+    s = 1e-6
+    p, v = arm.chain.release(sol.q, sol.qdot)
+    fd = (VACUUM.landing(p[0], (1 + s) * v[0]).point - VACUUM.landing(p[0], v[0]).point) / s
+    np.testing.assert_allclose(fd, sens.dd_ds, rtol=0, atol=1e-5 * np.linalg.norm(sens.dd_ds))
+    # symmetric slopes: the spread is |slope . along| jitter; speed errors add in quadrature
+    k = float(sens.dd_dt @ sens.along)
+    assert sens.std_along(0.002) == pytest.approx(abs(k) * 0.002, rel=1e-9)
+    both = sens.std_along(0.002, 0.01)
+    assert both == pytest.approx(math.hypot(k * 0.002, float(sens.dd_ds @ sens.along) * 0.01), rel=1e-9)
+
+
+def test_held_ball_between_steps_matches_a_release_split_there(throw6r):
+    arm, sol, traj, on_time = throw6r
+    held = simulate(arm, traj, release_time=traj.release_time + 0.05)  # still holding at every t below
+    ts = traj.release_time + np.array([-0.61e-3, 0.137e-3, 0.52e-3])
+    p, v = held_ball_state(held, ts)
+    landings = landings_from(VACUUM, p, v)
+    for t, pi, li in zip(ts, p, landings):
+        r = simulate(arm, traj, release_time=t)
+        assert np.linalg.norm(r.ball_release_position - pi) < 1e-7
+        assert np.linalg.norm(r.landing_point - li) < 1e-4
+
+
+def test_hermite_interpolation_is_exact_for_cubics():
+    times = np.linspace(0.0, 1.0, 11)
+    c = np.array([[0.3, -1.0, 2.0], [1.0, 0.5, -0.2], [-2.0, 0.1, 0.7], [0.4, 0.9, -1.1]])
+    pos = np.stack([sum(c[i] * t ** i for i in range(4)) for t in times])
+    vel = np.stack([sum(i * c[i] * t ** (i - 1) for i in range(1, 4)) for t in times])
+    t = np.array([0.033, 0.5, 0.977])
+    p, v = hermite(times, pos, vel, t)
+    np.testing.assert_allclose(p, np.stack([sum(c[i] * x ** i for i in range(4)) for x in t]), atol=1e-13)
+    np.testing.assert_allclose(v, np.stack([sum(i * c[i] * x ** (i - 1) for i in range(1, 4)) for x in t]), atol=1e-12)
+    with pytest.raises(InputError):
+        hermite(times, pos, vel, [1.5])
