@@ -264,13 +264,23 @@ def landings_from(flight: FlightModel, p, v) -> np.ndarray:
     return np.asarray(flight.landing(np.asarray(p, dtype=float), np.asarray(v, dtype=float)).point)
 
 
+EXACT_FLIGHT_STEPS = 10
+"""Timestep multiple of a ball-only model when its flight is integrated exactly at any step."""
+
+
 def ball_flight_model(model: mujoco.MjModel, ball_body: int) -> mujoco.MjModel:
     """A model with only the ball: its body (mass, inertia, geoms with their fluid parameters) on a
     free joint, and the source model's options (timestep, integrator, gravity, air density,
     viscosity, wind). Once released, the ball of a throwing scene touches nothing, so it flies in
-    this model exactly as in the whole scene, at a fraction of the cost of stepping the arm too."""
+    this model exactly as in the whole scene, at a fraction of the cost of stepping the arm too.
+
+    Without air (density and viscosity 0) under RK4 the only force is gravity, a constant
+    acceleration that RK4 integrates exactly at any step: the ball-only model then steps
+    ``EXACT_FLIGHT_STEPS`` times the scene's timestep, for the same flight to rounding."""
     spec = mujoco.MjSpec()
-    spec.option.timestep = model.opt.timestep
+    exact = (model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 and model.opt.density == 0.0
+             and model.opt.viscosity == 0.0)
+    spec.option.timestep = model.opt.timestep * (EXACT_FLIGHT_STEPS if exact else 1)
     spec.option.integrator = model.opt.integrator
     spec.option.gravity = model.opt.gravity.copy()
     spec.option.density = model.opt.density
