@@ -2,9 +2,10 @@
 
 A controller takes one sample every 1/rate seconds and holds or interpolates it. The release must
 fall on a sample (the gripper command is timed from it), so the grid is anchored at the release:
-sample m is at trajectory time ``t_m = t_R + (m - m_R) / rate`` with ``m_R = ceil(t_R rate)``. The
-first sample, ``t_0 = t_R - m_R / rate``, lies in (-1/rate, 0]: the arm rests at the start pose
-there (the trajectory is constant before 0), so the stream starts at rest; the last sample is the
+sample m is at trajectory time ``t_m = t_R + (m - m_R) / rate`` with ``m_R = ceil(t_R rate)`` (or
+more, for a requested lead time). The first sample, ``t_0 = t_R - m_R / rate``, lies at or before 0:
+the arm rests at the start pose there (the trajectory is constant before 0), so the stream starts at
+rest; the last sample is the
 first one at or after the trajectory's end, again at rest. The stream's own clock starts at the
 first sample: ``time = m / rate`` and the release is at ``m_R / rate``, an exact multiple of the
 period. Positions, velocities and accelerations are the planned trajectory's exact values at the
@@ -37,7 +38,7 @@ class Stream:
     """Samples of a throw at a controller rate.
 
     rate [Hz]; time (M,) [s] from the first sample (``m / rate``); offset [s]: trajectory time of the
-    first sample (in (-1/rate, 0]), so trajectory time = time + offset; positions, velocities,
+    first sample (<= 0), so trajectory time = time + offset; positions, velocities,
     accelerations (M, n) [rad, rad/s, rad/s^2]; release_index: the release sample; release_time
     [s]: its stream time (``release_index / rate``).
     """
@@ -76,11 +77,14 @@ class Stream:
                       release_index=self.release_index)
 
 
-def sample_stream(trajectory, rate) -> Stream:
-    """The stream of ``trajectory`` at ``rate`` [Hz] (see the module docstring)."""
+def sample_stream(trajectory, rate, lead: float = 0.0) -> Stream:
+    """The stream of ``trajectory`` at ``rate`` [Hz] (see the module docstring), with at least
+    ``lead`` [s] of stream time before the release (rest samples are added in front when the
+    trajectory's own time to the release is shorter, e.g. to hold a gripper command sent a latency
+    before the release)."""
     rate = check_rate(rate)
     t_r = float(trajectory.release_time)
-    m_r = int(math.ceil(t_r * rate - 1e-9))
+    m_r = max(int(math.ceil(t_r * rate - 1e-9)), int(math.ceil(float(lead) * rate - 1e-9)))
     m_end = m_r + int(math.ceil((float(trajectory.duration) - t_r) * rate - 1e-9))
     m = np.arange(m_end + 1)
     t = t_r + (m - m_r) / rate

@@ -1,0 +1,61 @@
+"""``simthrow plan``: plan the farthest throw and export it for a robot controller at its rate
+(JSON, CSV with a JSON sidecar, ROS 2 JointTrajectory YAML, NPZ)."""
+
+from __future__ import annotations
+
+import time
+
+from simthrow.cli.common import add_arm_options, arm_from_args, fmt_vec, positive_limits, positive_number
+from simthrow.cli.robustness import non_negative_number
+from simthrow.io import to_json
+
+
+def add_parser(sub) -> None:
+    from simthrow.export.files import FORMATS
+
+    p = sub.add_parser("plan", help="export the farthest throw's trajectory for a robot controller",
+                       description="Plan the farthest KTOP throw (as validate does) and write the whole rest -> "
+                       "release -> rest trajectory sampled at the controller rate, the release on a sample, "
+                       f"to FILE ({', '.join(FORMATS)}: JSON, CSV + JSON sidecar, ROS 2 "
+                       "trajectory_msgs/JointTrajectory YAML, NPZ).")
+    add_arm_options(p)
+    p.add_argument("--accel", type=positive_limits, metavar="A", help="acceleration limit [rad/s^2] (as for validate)")
+    p.add_argument("--jerk", type=positive_limits, metavar="J", help="jerk limit [rad/s^3] (as for validate)")
+    p.add_argument("--release-latency", type=non_negative_number, default=0.0, metavar="S",
+                   help="gripper latency [s]: the file's command_time is the release minus this (default 0)")
+    p.add_argument("--rate", type=positive_number, required=True, metavar="HZ",
+                   help="controller rate [Hz]: 500 for UR e-Series servoJ, 125 for CB3, 1000 for Franka")
+    p.add_argument("--out", required=True, metavar="FILE", help="output file; the extension picks the format")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from simthrow.export.files import check_path, export_throw, write_export
+    from simthrow.pipeline.robustness import planned_throw
+
+    out = check_path(args.out)  # fail before planning
+    arm = arm_from_args(args)
+    t0 = time.perf_counter()
+    arm, solution, trajectory = planned_throw(arm, args.accel, args.jerk, seed=args.seed, qdot_max=args.velocity)
+    t1 = time.perf_counter()
+    export = export_throw(arm.name, arm.joint_names, trajectory, args.rate, solution.landing, solution.limits(),
+                          latency=args.release_latency)
+    written = write_export(export, out)
+    t2 = time.perf_counter()
+    s = export.stream
+    record = {"file": [str(p) for p in written], "arm": arm.name, "rate": s.rate, "samples": len(s.time),
+              "duration": float(s.time[-1]), "release_index": s.release_index, "release_time": export.release_time,
+              "command_time": export.command_time, "planned_landing": export.planned_landing,
+              "timings": {"plan": t1 - t0, "export": t2 - t1}}
+    if args.json:
+        print(to_json(record))
+        return 0
+    print("\n".join([
+        f"plan arm {arm.name!r}: {len(s.time)} samples at {s.rate:g} Hz ({float(s.time[-1]):.3f} s), "
+        f"written to {', '.join(str(p) for p in written)}",
+        f"  release             sample {s.release_index} at {export.release_time:.6f} s",
+        f"  gripper command     at {export.command_time:.6f} s (latency {export.latency * 1e3:g} ms)",
+        f"  planned landing     {fmt_vec(export.planned_landing)} m (distance {solution.distance:.4f} m)",
+        f"  time                plan {(t1 - t0) * 1e3:.0f} ms, export {(t2 - t1) * 1e3:.0f} ms",
+    ]))
+    return 0
