@@ -92,3 +92,70 @@ def sample_stream(trajectory, rate, lead: float = 0.0) -> Stream:
     q[m_r], qd[m_r] = trajectory.q_release, trajectory.qdot_release  # exact, not re-evaluated
     return Stream(rate=rate, time=m / rate, offset=t_r - m_r / rate, positions=q, velocities=qd,
                   accelerations=qdd, release_index=m_r)
+
+
+@dataclass(frozen=True, eq=False)
+class SampledTrajectory:
+    """A trajectory rebuilt from samples (e.g. an exported file): between samples, the quintic
+    Hermite polynomial through both samples' positions, velocities and accelerations (exact where
+    the original is one cubic piece over the interval; Ruckig's phase switches inside an interval
+    are smoothed). Before the first and after the last sample it rests there. Quacks like
+    :class:`simthrow.trajectory.throw.ThrowTrajectory` for the simulator: ``n``, ``release_time``,
+    ``duration``, ``q_release``, ``qdot_release``, ``sample``; times are the stream's."""
+
+    stream: Stream
+
+    @property
+    def n(self) -> int:
+        return self.stream.n
+
+    @property
+    def release_time(self) -> float:
+        return float(self.stream.time[self.stream.release_index])
+
+    @property
+    def duration(self) -> float:
+        return float(self.stream.time[-1])
+
+    @property
+    def q_start(self) -> np.ndarray:
+        return self.stream.positions[0]
+
+    @property
+    def q_release(self) -> np.ndarray:
+        return self.stream.positions[self.stream.release_index]
+
+    @property
+    def qdot_release(self) -> np.ndarray:
+        return self.stream.velocities[self.stream.release_index]
+
+    def sample(self, t):
+        """(q, qd, qdd) at times t (m,) [s], each (m, n); (n,) for a scalar t."""
+        s = self.stream
+        t_arr = np.asarray(t, dtype=float)
+        scalar = t_arr.ndim == 0
+        ts = np.clip(t_arr.reshape(-1), s.time[0], s.time[-1])
+        i = np.clip(np.searchsorted(s.time, ts, side="right") - 1, 0, len(s.time) - 2)
+        h = (s.time[i + 1] - s.time[i])[:, None]
+        x = ((ts - s.time[i]) / (s.time[i + 1] - s.time[i]))[:, None]
+        p0, p1 = s.positions[i], s.positions[i + 1]
+        v0, v1 = s.velocities[i] * h, s.velocities[i + 1] * h
+        a0, a1 = s.accelerations[i] * h * h, s.accelerations[i + 1] * h * h
+        # quintic Hermite basis and its derivatives on [0, 1]
+        x2, x3, x4, x5 = x ** 2, x ** 3, x ** 4, x ** 5
+        basis = ((1 - 10 * x3 + 15 * x4 - 6 * x5, x - 6 * x3 + 8 * x4 - 3 * x5, 0.5 * (x2 - 3 * x3 + 3 * x4 - x5),
+                  10 * x3 - 15 * x4 + 6 * x5, -4 * x3 + 7 * x4 - 3 * x5, 0.5 * (x3 - 2 * x4 + x5)),
+                 (-30 * x2 + 60 * x3 - 30 * x4, 1 - 18 * x2 + 32 * x3 - 15 * x4, 0.5 * (2 * x - 9 * x2 + 12 * x3 - 5 * x4),
+                  30 * x2 - 60 * x3 + 30 * x4, -12 * x2 + 28 * x3 - 15 * x4, 0.5 * (3 * x2 - 8 * x3 + 5 * x4)),
+                 (-60 * x + 180 * x2 - 120 * x3, -36 * x + 96 * x2 - 60 * x3, 0.5 * (2 - 18 * x + 36 * x2 - 20 * x3),
+                  60 * x - 180 * x2 + 120 * x3, -24 * x + 84 * x2 - 60 * x3, 0.5 * (6 * x - 24 * x2 + 20 * x3)))
+        out = []
+        for d, b in enumerate(basis):
+            val = b[0] * p0 + b[1] * v0 + b[2] * a0 + b[3] * p1 + b[4] * v1 + b[5] * a1
+            out.append(val / h ** d)
+        before, after = t_arr.reshape(-1) < s.time[0], t_arr.reshape(-1) > s.time[-1]
+        for d in (1, 2):
+            out[d][before | after] = 0.0
+        if scalar:
+            return tuple(o[0] for o in out)
+        return tuple(out)

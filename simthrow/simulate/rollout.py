@@ -471,6 +471,10 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
         raise SimulationError("the arm never reached the release state" if release_on_state else
                               "the release falls after the end of the rollout")
     if landing is None:
+        z, vz = float(ball_release[0][2]), float(ball_release[1][2])
+        if z + max(vz, 0.0) ** 2 / (2.0 * -float(gravity[2]) if gravity[2] < 0 else 1.0) < 0.0:
+            raise SimulationError(f"the ball was released at z = {z:+.3f} m, below the landing plane z = 0, "
+                                  "and never rises to it (did the arm follow the trajectory?)")
         raise SimulationError(f"the ball did not come down to the landing plane within {max_flight:g} s "
                               "of the release")
     last = k + 1

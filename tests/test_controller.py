@@ -1,0 +1,152 @@
+"""The robot's control interface: joint position servos tracking a stream at the controller rate,
+the model's own position actuators, motors swapped in for computed torque, and closing the gap."""
+
+import numpy as np
+import pytest
+
+from simthrow.errors import InputError, ModelError
+from simthrow.export.stream import sample_stream
+from simthrow.model.arm import Arm, builtin_model_path, load_spec, read_side_file
+from simthrow.pipeline.robustness import planned_throw
+from simthrow.simulate.control import (PositionControl, ServoGains, has_position_actuators, learn_stream,
+                                       measured_at_samples, with_motors)
+from simthrow.simulate.dynamics import InverseDynamics, torque_limits
+from simthrow.simulate.rollout import simulate
+
+
+def menagerie_like_ur5e() -> Arm:
+    """The shipped UR5e rebuilt the way mujoco_menagerie builds its arm: position servos
+    (kp 3500 / 3000, force range 150 / 28 N m), joint damping 200 / 15, armature 0.1."""
+    path = builtin_model_path("ur5e")
+    spec = load_spec(path)
+    big = {"shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"}
+    for j in spec.joints:
+        j.damping = [200.0 if j.name in big else 15.0, 0.0, 0.0]
+        j.armature = 0.1
+    for act in spec.actuators:
+        joint = act.target
+        act.set_to_position(kp=3500.0 if joint in big else 3000.0)
+        act.forcerange = [-150.0, 150.0] if joint in big else [-28.0, 28.0]
+        act.forcelimited = 1
+        act.name = joint.removesuffix("_joint")
+    side = read_side_file(path.with_name("ur5e.limits.toml"))
+    return Arm.from_spec(spec, "attachment_site", name="ur5e", side=side, path=path)
+
+
+@pytest.fixture(scope="module")
+def throws(arms):
+    return {name: planned_throw(arms[name]) for name in ("rr", "6r")} | {"panda": planned_throw(Arm.builtin("panda"))}
+
+
+def test_servo_gains_follow_each_joints_own_inertia(throws):
+    arm, sol, traj = throws["6r"]
+    r = simulate(arm, traj, controller=PositionControl(rate=1000, gains=ServoGains(80.0, 1.0)))
+    from simthrow.model.scene import find_ball
+    from simthrow.simulate.control import StreamServo
+
+    inv = InverseDynamics(r.model, arm, find_ball(r.model, arm.chain))
+    servo = StreamServo(PositionControl(rate=1000), sample_stream(traj, 1000), r.model, arm, inv, np.full(arm.n, np.inf))
+    _, mass = inv(traj.q_start, np.zeros(arm.n), np.zeros(arm.n), held=True)
+    np.testing.assert_allclose(servo.kp, np.diag(mass) * 80.0 ** 2, rtol=1e-12)
+    np.testing.assert_allclose(servo.kd, np.diag(mass) * 2 * 80.0, rtol=1e-12)
+
+
+def test_a_stiffer_servo_tracks_closer_and_none_matches_computed_torque(throws):
+    arm, sol, traj = throws["6r"]
+    planned = np.asarray(sol.landing)
+    exact = np.linalg.norm(simulate(arm, traj).landing_point - planned)
+    errors, misses = [], []
+    for w in (60.0, 80.0, 100.0):
+        r = simulate(arm, traj, controller=PositionControl(rate=1000, gains=ServoGains(w)))
+        errors.append(np.abs(r.q - r.q_ref).max())
+        misses.append(np.linalg.norm(r.landing_point - planned))
+    assert errors[0] > errors[1] > errors[2]
+    assert misses[0] > misses[1] > misses[2]
+    assert min(misses) > 0.05 and exact < 5e-5  # the plain servo misses by centimetres (7-20 cm on the 6R)
+
+
+def test_servo_torques_stay_within_the_force_range(throws):
+    arm, sol, traj = throws["panda"]  # its throw asks 1.04 x joint 2's torque: the servo saturates
+    r = simulate(arm, traj, controller=PositionControl(rate=1000))
+    limit = torque_limits(arm)
+    assert np.all(np.abs(r.joint_torque) <= limit * (1 + 1e-12))
+    assert np.any(np.isclose(np.abs(r.joint_torque), limit, rtol=1e-12))
+
+
+def test_hold_and_linear_set_points_differ_only_below_the_servo_rate(throws):
+    arm, sol, traj = throws["rr"]
+    at = {}
+    for rate in (1000, 125):
+        for interp in ("hold", "linear"):
+            at[rate, interp] = simulate(arm, traj, controller=PositionControl(rate=rate, interpolation=interp)).landing_point
+    np.testing.assert_allclose(at[1000, "hold"], at[1000, "linear"], rtol=0, atol=1e-9)  # a new set-point every step
+    assert np.linalg.norm(at[125, "hold"] - at[125, "linear"]) > 1e-3
+
+
+def test_release_on_the_measured_state_lets_go_where_the_joints_reach_it(throws):
+    arm, sol, traj = throws["6r"]
+    r = simulate(arm, traj, controller=PositionControl(rate=1000), release_on_state=True)
+    qd = traj.qdot_release
+    s = float(qd @ (r.release_q - traj.q_release)) / float(qd @ qd)  # [s] ahead of the release state
+    assert abs(s) < 1e-5
+    assert r.release_time > traj.release_time  # the servo lags
+
+
+def test_learning_the_command_stream_closes_most_of_the_gap(throws):
+    arm, sol, traj = throws["6r"]
+    learned = learn_stream(arm, traj, PositionControl(rate=1000), sol.landing, iterations=6)
+    assert learned.misses[0] > 0.05
+    assert learned.misses[-1] < 0.1 * learned.misses[0]
+    assert learned.release_errors[-1] < 0.05 * learned.release_errors[0]
+    # the learned commands are tracked by the same servo: measured at the samples ~ the plan
+    q, _ = measured_at_samples(learned.rollout, learned.stream)
+    ref = sample_stream(traj, 1000)
+    k = ref.release_index
+    assert np.abs(q[:k + 1] - ref.positions[:k + 1]).max() < 1e-3
+
+
+def test_a_model_with_position_servos_validates_with_its_own_actuators(throws):
+    arm = menagerie_like_ur5e()
+    assert has_position_actuators(arm.model, arm)
+    # joint damping of 200 N m s/rad against 150 N m: this servo cannot swing the big joints at
+    # 180 deg/s, so the throw is planned at 0.5 rad/s
+    arm, sol, traj = planned_throw(arm, accel=2.0, qdot_max=0.5)
+    with pytest.raises(ModelError, match="not a motor"):
+        simulate(arm, traj)  # computed torque needs motors (with_motors swaps them in)
+    control = PositionControl(rate=500)
+    r = simulate(arm, traj, controller=control)
+    stream = sample_stream(traj, 500)
+    ids = [arm.model.actuator(n).id for n in ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")]
+    # ctrl is the held set-point of the last sample at or before each step
+    rows = np.searchsorted(stream.trajectory_time, r.times + 1e-9, side="right") - 1
+    np.testing.assert_allclose(r.ctrl[:, ids], stream.positions[np.clip(rows, 0, None)], rtol=0, atol=1e-12)
+    # the model's own servo: kp (ctrl - q) clipped to the force range
+    kp = arm.model.actuator_gainprm[ids, 0]
+    expected = np.clip(kp * (r.ctrl[:, ids] - r.q), -arm.model.actuator_forcerange[ids, 1], arm.model.actuator_forcerange[ids, 1])
+    np.testing.assert_allclose(r.joint_torque, expected, rtol=1e-12, atol=1e-9)
+
+
+def test_computed_torque_swaps_in_motors_on_a_copy_and_says_which(throws):
+    arm = menagerie_like_ur5e()
+    motors, swapped = with_motors(arm)
+    assert swapped == ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+    assert has_position_actuators(arm.model, arm)  # the original is untouched
+    assert not has_position_actuators(motors.model, motors)
+    np.testing.assert_array_equal(motors.model.actuator_forcerange, arm.model.actuator_forcerange)
+    assert with_motors(motors) == (motors, ())
+    motors, sol, traj = planned_throw(motors, accel=2.0, qdot_max=0.5)  # with a ball added
+    r = simulate(motors, traj)
+    from simthrow.simulate.dynamics import rollout_torques
+
+    tq = rollout_torques(motors, r)
+    # the commanded torques pay for the joint damping of 200 N m s/rad on the big joints
+    damping = motors.model.dof_damping[motors.chain.dof_adr]
+    assert np.all(tq.peak_torque[:3] >= 0.9 * damping[:3] * np.abs(r.qd[:, :3]).max(axis=0))
+
+
+def test_bad_controller_settings_are_refused():
+    for bad in (dict(rate=0), dict(rate=-1.0), dict(interpolation="cubic")):
+        with pytest.raises(InputError):
+            PositionControl(**bad)
+    with pytest.raises(InputError):
+        ServoGains(frequency=0.0)
