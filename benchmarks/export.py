@@ -15,7 +15,7 @@ from pathlib import Path
 
 from simthrow.export.files import export_throw, write_export
 from simthrow.model.arm import Arm
-from simthrow.pipeline.robustness import planned_throw
+from simthrow.pipeline import plan
 
 CASES = (("ur5e", 500.0), ("ur5e", 125.0), ("panda", 1000.0), ("6r", 1000.0))
 
@@ -25,14 +25,15 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name, rate in CASES:
             arm = Arm.builtin(name)
-            planned_throw(arm)  # warm-up (numba compilation)
+            plan(arm)  # warm-up (numba compilation)
             t0 = time.perf_counter()
-            arm, sol, traj = planned_throw(arm)
+            planned = plan(arm)
+            sol, traj = planned.solution, planned.trajectory
             plan_s = time.perf_counter() - t0
             row = {"arm": name, "rate": rate, "plan_s": round(plan_s, 4)}
             for ext in (".json", ".csv", ".yaml", ".npz"):
                 t0 = time.perf_counter()
-                export = export_throw(arm.name, arm.joint_names, traj, rate, sol.landing, sol.limits(), latency=0.068)
+                export = export_throw(arm.name, arm.joint_names, traj, rate, sol.landing, sol.limits, latency=0.068)
                 write_export(export, Path(tmp) / f"t{ext}")
                 row[f"export{ext}_ms"] = round((time.perf_counter() - t0) * 1e3, 2)
             row["samples"] = len(export.stream.time)

@@ -22,7 +22,8 @@ import mujoco
 import numpy as np
 
 from simthrow.model.arm import Arm
-from simthrow.pipeline.robustness import planned_throw, robustness
+from simthrow.pipeline import plan
+from simthrow.pipeline.robustness import robustness
 
 
 def main(argv=None) -> int:
@@ -33,7 +34,9 @@ def main(argv=None) -> int:
     parser.add_argument("--speed-error", type=float, default=0.01)
     parser.add_argument("--jobs", type=int, default=None)
     args = parser.parse_args(argv)
-    arm, sol, traj = planned_throw(Arm.builtin(args.arm))
+    arm = Arm.builtin(args.arm)
+    planned = plan(arm)
+    sol, traj = planned.solution, planned.trajectory
     kw = dict(jitter=args.jitter, speed_error=args.speed_error, trials=args.trials, seed=0)
     load_before = os.getloadavg()
     start = time.perf_counter()

@@ -7,7 +7,7 @@ import pytest
 from simthrow.errors import InputError, ModelError
 from simthrow.export.stream import sample_stream
 from simthrow.model.arm import Arm, builtin_model_path, load_spec, read_side_file
-from simthrow.pipeline.robustness import planned_throw
+from helpers_robot import planned_throw
 from simthrow.simulate.control import (PositionControl, ServoGains, has_position_actuators, learn_stream,
                                        measured_at_samples, with_motors)
 from simthrow.simulate.dynamics import InverseDynamics, torque_limits
@@ -41,11 +41,13 @@ def throws(arms):
 def test_servo_gains_follow_each_joints_own_inertia(throws):
     arm, sol, traj = throws["6r"]
     r = simulate(arm, traj, controller=PositionControl(rate=1000, gains=ServoGains(80.0, 1.0)))
-    from simthrow.model.scene import find_ball
+    from simthrow.model.scene import build_scene
     from simthrow.simulate.control import StreamServo
 
-    inv = InverseDynamics(r.model, arm, find_ball(r.model, arm.chain))
-    servo = StreamServo(PositionControl(rate=1000), sample_stream(traj, 1000), r.model, arm, inv, np.full(arm.n, np.inf))
+    scene = build_scene(arm)
+    inv = InverseDynamics(scene)
+    servo = StreamServo(PositionControl(rate=1000), sample_stream(traj, 1000), scene.model, scene.chain, inv,
+                        np.full(arm.n, np.inf))
     _, mass = inv(traj.q_start, np.zeros(arm.n), np.zeros(arm.n), held=True)
     np.testing.assert_allclose(servo.kp, np.diag(mass) * 80.0 ** 2, rtol=1e-12)
     np.testing.assert_allclose(servo.kd, np.diag(mass) * 2 * 80.0, rtol=1e-12)
@@ -107,10 +109,10 @@ def test_learning_the_command_stream_closes_most_of_the_gap(throws):
 
 def test_a_model_with_position_servos_validates_with_its_own_actuators(throws):
     arm = menagerie_like_ur5e()
-    assert has_position_actuators(arm.model, arm)
+    assert has_position_actuators(arm.model, arm.chain)
     # joint damping of 200 N m s/rad against 150 N m: this servo cannot swing the big joints at
     # 180 deg/s, so the throw is planned at 0.5 rad/s
-    arm, sol, traj = planned_throw(arm, accel=2.0, qdot_max=0.5)
+    arm, sol, traj = planned_throw(arm, accel=2.0, velocity=0.5)
     with pytest.raises(ModelError, match="not a motor"):
         simulate(arm, traj)  # computed torque needs motors (with_motors swaps them in)
     control = PositionControl(rate=500)
@@ -130,11 +132,11 @@ def test_computed_torque_swaps_in_motors_on_a_copy_and_says_which(throws):
     arm = menagerie_like_ur5e()
     motors, swapped = with_motors(arm)
     assert swapped == ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
-    assert has_position_actuators(arm.model, arm)  # the original is untouched
-    assert not has_position_actuators(motors.model, motors)
+    assert has_position_actuators(arm.model, arm.chain)  # the original is untouched
+    assert not has_position_actuators(motors.model, motors.chain)
     np.testing.assert_array_equal(motors.model.actuator_forcerange, arm.model.actuator_forcerange)
     assert with_motors(motors) == (motors, ())
-    motors, sol, traj = planned_throw(motors, accel=2.0, qdot_max=0.5)  # with a ball added
+    motors, sol, traj = planned_throw(motors, accel=2.0, velocity=0.5)  # with a ball added
     r = simulate(motors, traj)
     from simthrow.simulate.dynamics import rollout_torques
 

@@ -12,7 +12,7 @@ from simthrow.errors import InputError
 from simthrow.export.files import check_path, export_throw, nanoseconds, read_export, write_export
 from simthrow.export.stream import sample_stream
 from simthrow.model.arm import Arm
-from simthrow.pipeline.robustness import planned_throw
+from helpers_robot import planned_throw
 
 RATES = (125.0, 500.0, 1000.0)
 
@@ -53,14 +53,14 @@ def test_re_differentiated_samples_stay_within_the_limits(throws):
     second differences), so it can never exceed that quantity's bound: the discretisation adds
     nothing, and the only allowance is rounding (1e-9 relative)."""
     for arm, sol, traj in throws.values():
-        lim = sol.limits()
+        lim = sol.limits
         for rate in RATES:
             s = sample_stream(traj, rate)
             q, qd, qdd = s.positions, s.velocities, s.accelerations
             tol = 1e-9
             assert np.all(q >= lim.q_min - tol) and np.all(q <= lim.q_max + tol)
             v_fd = np.diff(q, axis=0) * rate
-            assert np.all(np.abs(v_fd) <= lim.qdot_max * (1 + tol) + tol)
+            assert np.all(np.abs(v_fd) <= lim.velocity * (1 + tol) + tol)
             a_fd = np.diff(qd, axis=0) * rate
             assert np.all(np.abs(a_fd) <= lim.accel * (1 + tol) + tol)
             a_fd2 = (q[2:] - 2 * q[1:-1] + q[:-2]) * rate ** 2
@@ -75,7 +75,7 @@ def test_re_differentiated_samples_stay_within_the_limits(throws):
 
 def test_every_format_holds_the_same_numbers(throws, tmp_path):
     arm, sol, traj = throws["6r"]
-    export = export_throw(arm.name, arm.joint_names, traj, 500, sol.landing, sol.limits(), latency=0.068)
+    export = export_throw(arm.name, arm.joint_names, traj, 500, sol.landing, sol.limits, latency=0.068)
     loaded = {}
     for ext in (".json", ".csv", ".yaml", ".npz"):
         path = tmp_path / f"throw{ext}"
@@ -97,7 +97,7 @@ def test_every_format_holds_the_same_numbers(throws, tmp_path):
 
 def test_json_has_exactly_the_documented_keys(throws, tmp_path):
     arm, sol, traj = throws["rrr"]
-    export = export_throw(arm.name, arm.joint_names, traj, 1000, sol.landing, sol.limits())
+    export = export_throw(arm.name, arm.joint_names, traj, 1000, sol.landing, sol.limits)
     write_export(export, tmp_path / "t.json")
     d = json.loads((tmp_path / "t.json").read_text())
     assert set(d) == {"arm", "joint_names", "rate", "time", "positions", "velocities", "accelerations",
@@ -108,7 +108,7 @@ def test_json_has_exactly_the_documented_keys(throws, tmp_path):
 def test_the_ros2_yaml_is_a_joint_trajectory_message(throws, tmp_path):
     yaml = pytest.importorskip("yaml")  # PyYAML reads it as any ROS 2 tool would (not needed to write it)
     arm, sol, traj = throws["rrr"]
-    export = export_throw(arm.name, arm.joint_names, traj, 125, sol.landing, sol.limits())
+    export = export_throw(arm.name, arm.joint_names, traj, 125, sol.landing, sol.limits)
     write_export(export, tmp_path / "t.yaml")
     msg = yaml.safe_load((tmp_path / "t.yaml").read_text())
     assert set(msg) == {"joint_names", "points"}
@@ -130,7 +130,7 @@ def test_nanoseconds_are_exact_for_controller_rates():
 
 def test_latency_longer_than_the_run_up_adds_rest_samples_in_front(throws):
     arm, sol, traj = throws["ur5e"]  # about 0.08 s from rest to the release
-    export = export_throw(arm.name, arm.joint_names, traj, 500, sol.landing, sol.limits(), latency=0.2)
+    export = export_throw(arm.name, arm.joint_names, traj, 500, sol.landing, sol.limits, latency=0.2)
     s = export.stream
     assert export.command_time >= 0.0 and export.command_time == pytest.approx(s.release_time - 0.2, abs=1e-12)
     assert not s.velocities[: int(0.1 * 500)].any()
@@ -144,9 +144,9 @@ def test_unknown_extensions_and_bad_rates_are_refused(throws, tmp_path):
         check_path(tmp_path / "missing" / "t.json")
     for rate in (0, -500, math.nan, math.inf):
         with pytest.raises(InputError):
-            export_throw(arm.name, arm.joint_names, traj, rate, sol.landing, sol.limits())
+            export_throw(arm.name, arm.joint_names, traj, rate, sol.landing, sol.limits)
     with pytest.raises(InputError):
-        export_throw(arm.name, arm.joint_names, traj, 500, sol.landing, sol.limits(), latency=-0.01)
+        export_throw(arm.name, arm.joint_names, traj, 500, sol.landing, sol.limits, latency=-0.01)
 
 
 def test_cli_writes_the_file_and_refuses_bad_input_without_writing(tmp_path, capsys):

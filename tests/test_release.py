@@ -20,7 +20,7 @@ from simthrow.trajectory.throw import plan_throw
 def throw6r(arms):
     arm = arms["6r"]
     sol = optimize(arm, "ktop", accel=10.0, jerk=100.0, seed=0)
-    traj = plan_throw(sol.q, sol.qdot, sol.limits())
+    traj = plan_throw(sol.q, sol.qdot, sol.limits)
     return arm, sol, traj, simulate(arm, traj)
 
 
@@ -99,9 +99,9 @@ def test_prediction_equals_finite_differences_of_the_planned_kinematics(arms):
     """dd/dt against central differences of the landing of the planned site state along the
     trajectory; with acceleration limits only (the joint acceleration jumps at the release) the
     one-sided differences give the two one-sided slopes."""
-    for arm, jerk in ((arms["6r"], 100.0), (arms["rrr"], None)):
+    for arm, jerk in ((arms["6r"], 100.0), (arms["rrr"], False)):
         sol = optimize(arm, "ktop", accel=10.0, jerk=jerk, seed=0)
-        traj = plan_throw(sol.q, sol.qdot, sol.limits())
+        traj = plan_throw(sol.q, sol.qdot, sol.limits)
         sens = trajectory_sensitivity(arm.chain, traj)
 
         def landing(t):
@@ -114,7 +114,7 @@ def test_prediction_equals_finite_differences_of_the_planned_kinematics(arms):
         before = (landing(t_r) - landing(t_r - e)) / e
         np.testing.assert_allclose(after, sens.dd_dt_after, rtol=0, atol=1e-4 * np.linalg.norm(sens.dd_dt_after))
         np.testing.assert_allclose(before, sens.dd_dt_before, rtol=0, atol=1e-4 * np.linalg.norm(sens.dd_dt_before))
-        if jerk is None:
+        if jerk is False:
             assert np.linalg.norm(sens.dd_dt_after - sens.dd_dt_before) > 1.0  # the jump is real
 
 

@@ -11,7 +11,7 @@ from simthrow.errors import InputError
 from simthrow.export.files import export_throw, read_export, write_export
 from simthrow.model.arm import Arm
 from simthrow.pipeline.replay import replay
-from simthrow.pipeline.robustness import planned_throw
+from helpers_robot import planned_throw
 from simthrow.simulate.control import PositionControl
 from simthrow.simulate.rollout import simulate
 
@@ -29,7 +29,7 @@ def exported(arms, tmp_path_factory):
 def _file(exported, name, rate, ext=".json"):
     arm, sol, traj, tmp = exported[name]
     path = tmp / f"{name}_{int(rate)}{ext}"
-    write_export(export_throw(arm.name, arm.joint_names, traj, rate, sol.landing, sol.limits()), path)
+    write_export(export_throw(arm.name, arm.joint_names, traj, rate, sol.landing, sol.limits), path)
     return path
 
 

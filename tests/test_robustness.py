@@ -9,7 +9,8 @@ import pytest
 
 from simthrow.cli import main
 from simthrow.errors import InputError
-from simthrow.pipeline.robustness import ball_states, draw_errors, planned_throw, robustness
+from helpers_robot import planned_throw
+from simthrow.pipeline.robustness import ball_states, draw_errors, robustness
 from simthrow.simulate.rollout import simulate
 
 

@@ -11,9 +11,8 @@ from simthrow.model.arm import Arm, builtin_model_path, load_spec, read_side_fil
 from simthrow.cli import main
 from simthrow.errors import InfeasibleError, ModelError
 from simthrow.optimize.solve import optimize
-from simthrow.model.scene import add_ball
 from simthrow.simulate.rollout import simulate
-from simthrow.pipeline.validate import validate
+from simthrow.pipeline.throw import validate
 
 LIMIT_SETS = {"default": (10.0, 100.0), "slow": (1.0, 20.0)}
 FIDELITY = 2e-4  # [m] what the shipped arms achieve with margin; the requirement is 5 mm
@@ -96,7 +95,7 @@ def test_validating_a_given_solution_skips_the_optimisation(arms, reports):
 def test_user_arm_with_added_ball_validates_like_the_shipped_ones():
     ur5e = Arm.builtin("ur5e")
     side = read_side_file(side_file_for(ur5e.path))
-    arm = Arm.from_spec(add_ball(ur5e.spec, "attachment_site"), "attachment_site", name="ur5e", side=side)
+    arm = Arm.from_spec(ur5e.spec.copy(), "attachment_site", name="ur5e", side=side)  # the scene adds the ball
     rep = validate(arm, accel=10.0, jerk=100.0, timestep=0.001, integrator="rk4")
     assert rep.landing_error < FIDELITY
     # with MuJoCo's default semi-implicit Euler at 2 ms the flight alone is off by millimetres
@@ -131,7 +130,7 @@ def test_cli_validate_summary(capsys):
 
 
 def test_cli_model_with_a_ball_but_no_grip_is_a_one_line_error(tmp_path, capsys):
-    spec = load_spec(builtin_model_path("rr"))
+    spec = load_spec(builtin_model_path("rr").with_name("scene_rr.xml"))  # the RR arm with its ball
     spec.delete(spec.equalities[0])
     path = tmp_path / "rr_no_grip.xml"
     path.write_text(spec.to_xml())
@@ -168,8 +167,8 @@ def test_cli_rejects_bad_limits(capsys):
 
 
 def test_cli_timestep_and_integrator_options_reach_the_simulation(capsys):
-    def run(*extra):
-        assert main(["validate", "--arm", "rr", "--json", *extra]) == 0
+    def run(*extra, code=0):
+        assert main(["validate", "--arm", "rr", "--json", *extra]) == code
         return json.loads(capsys.readouterr().out)
 
     base = run()
@@ -178,9 +177,13 @@ def test_cli_timestep_and_integrator_options_reach_the_simulation(capsys):
     assert abs(half["simulated"]["steps"] - 2 * base["simulated"]["steps"]) <= 2
     assert np.linalg.norm(np.subtract(half["simulated"]["landing"], base["simulated"]["landing"])) < 1e-3
     # RK4 integrates the free flight exactly; semi-implicit Euler drifts by about g t h / 2 in height.
-    euler = run("--integrator", "euler")
+    # That is more than the 1 mm tolerance: the verdict fails and the exit code says so.
+    euler = run("--integrator", "euler", code=1)
     assert base["decomposition"]["flight"]["landing_shift_norm"] < 1e-9
     assert euler["decomposition"]["flight"]["landing_shift_norm"] > 1e-3
+    assert base["passed"] and not euler["passed"]
+    failed = [c["name"] for c in euler["verdict"]["checks"] if not c["passed"]]
+    assert failed == ["landing_error"] and euler["landing_error"] > euler["tolerance"]
 
 
 def test_a_solution_that_never_lands_is_refused_before_planning():
@@ -193,3 +196,21 @@ def test_a_solution_that_never_lands_is_refused_before_planning():
     dud = dataclasses.replace(sol, valid=False, distance=0.0, landing=None, flight_time=None)
     with pytest.raises(InfeasibleError, match="reaches the landing plane"):
         validate(arm, solution=dud)
+
+
+def test_a_trajectory_that_breaks_a_limit_fails_the_verdict():
+    """A release above the speed limit is planned all the same (Ruckig reaches it) but its velocity
+    margin is negative: the report must say so and the validation must not pass, however well the
+    ball then lands."""
+    import dataclasses
+
+    arm = Arm.builtin("rr")
+    sol = optimize(arm, "ktop", accel=10.0, jerk=100.0)
+    slower = sol.limits.with_(velocity=np.abs(np.asarray(sol.qdot)) * 0.9)
+    rep = validate(arm, solution=dataclasses.replace(sol, limits=slower))
+    assert rep.margins.velocity < -0.1
+    assert rep.within_limits is False and rep.passed is False
+    assert rep.landing_error < rep.tolerance  # the landing itself is fine
+    failed = [c.name for c in rep.verdict.failed()]
+    assert failed == ["trajectory_margin"]
+    assert rep.to_dict()["passed"] is False and rep.to_dict()["trajectory"]["within_limits"] is False

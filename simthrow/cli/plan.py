@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import time
 
-from simthrow.cli.common import add_arm_options, arm_from_args, fmt_vec, positive_limits, positive_number
+from simthrow.cli.common import add_arm_options, add_limit_options, arm_from_args, fmt_vec, limits_from_args, positive_number
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.cli.robustness import non_negative_number
 from simthrow.io import to_json
 
@@ -19,8 +20,10 @@ def add_parser(sub) -> None:
                        f"to FILE ({', '.join(FORMATS)}: JSON, CSV + JSON sidecar, ROS 2 "
                        "trajectory_msgs/JointTrajectory YAML, NPZ).")
     add_arm_options(p)
-    p.add_argument("--accel", type=positive_limits, metavar="A", help="acceleration limit [rad/s^2] (as for validate)")
-    p.add_argument("--jerk", type=positive_limits, metavar="J", help="jerk limit [rad/s^3] (as for validate)")
+    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
+                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    p.add_argument("--torque-feasible", action="store_true",
+                   help="scale the acceleration and jerk limits down until the planned torques fit the actuators")
     p.add_argument("--release-latency", type=non_negative_number, default=0.0, metavar="S",
                    help="gripper latency [s]: the file's command_time is the release minus this (default 0)")
     p.add_argument("--rate", type=positive_number, required=True, metavar="HZ",
@@ -31,14 +34,15 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from simthrow.export.files import check_path, export_throw, write_export
-    from simthrow.pipeline.robustness import planned_throw
+    from simthrow.pipeline import ThrowConfig, plan
 
     out = check_path(args.out)  # fail before planning
     arm = arm_from_args(args)
     t0 = time.perf_counter()
-    arm, solution, trajectory = planned_throw(arm, args.accel, args.jerk, seed=args.seed, qdot_max=args.velocity)
+    planned = plan(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed, torque_feasible=args.torque_feasible))
+    solution, trajectory = planned.solution, planned.trajectory
     t1 = time.perf_counter()
-    export = export_throw(arm.name, arm.joint_names, trajectory, args.rate, solution.landing, solution.limits(),
+    export = export_throw(arm.name, arm.joint_names, trajectory, args.rate, solution.landing, solution.limits,
                           latency=args.release_latency)
     written = write_export(export, out)
     t2 = time.perf_counter()

@@ -6,8 +6,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from simthrow.cli.common import (CliError, add_arm_options, arm_from_args, fmt_vec, int_at_least,
-                                 positive_limits)
+from simthrow.cli.common import (CliError, add_arm_options, add_limit_options, arm_from_args, fmt_vec,
+                                 int_at_least, limits_from_args)
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.io import to_json
 
 
@@ -32,8 +33,8 @@ def add_parser(sub) -> None:
                        "serves every throw; each ball flight is simulated on its own (see "
                        "simthrow.pipeline.robustness).")
     add_arm_options(p)
-    p.add_argument("--accel", type=positive_limits, metavar="A", help="acceleration limit [rad/s^2] (as for validate)")
-    p.add_argument("--jerk", type=positive_limits, metavar="J", help="jerk limit [rad/s^3] (as for validate)")
+    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
+                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
     p.add_argument("--release-jitter", type=non_negative_number, required=True, metavar="S",
                    help="standard deviation of the release-time error [s]")
     p.add_argument("--release-latency", type=non_negative_number, default=0.0, metavar="S",
@@ -56,7 +57,8 @@ def add_parser(sub) -> None:
 
 
 def run_command(args) -> int:
-    from simthrow.pipeline.robustness import check_plot_path, planned_throw, robustness, write_plot
+    from simthrow.pipeline import ThrowConfig, plan
+    from simthrow.pipeline.robustness import check_plot_path, robustness, write_plot
     from simthrow.simulate.release import ReleaseTiming
 
     if args.scheduler and args.backend != "dask":
@@ -66,7 +68,8 @@ def run_command(args) -> int:
     if args.plot:
         check_plot_path(args.plot)  # fail before any simulation
     arm = arm_from_args(args)
-    arm, solution, trajectory = planned_throw(arm, args.accel, args.jerk, seed=args.seed, qdot_max=args.velocity)
+    planned = plan(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed))
+    solution, trajectory = planned.solution, planned.trajectory
     timing = ReleaseTiming(latency=args.release_latency, jitter=args.release_jitter, compensate=args.compensate)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     report = robustness(arm, trajectory, solution.landing, jitter=args.release_jitter, speed_error=args.speed_error,

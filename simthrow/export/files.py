@@ -92,7 +92,7 @@ def limits_dict(limits) -> dict:
     def vec(x):
         return None if x is None else [float(v) for v in x]
 
-    return {"q_min": vec(limits.q_min), "q_max": vec(limits.q_max), "velocity": vec(limits.qdot_max),
+    return {"q_min": vec(limits.q_min), "q_max": vec(limits.q_max), "velocity": vec(limits.velocity),
             "acceleration": vec(limits.accel), "jerk": vec(limits.jerk)}
 
 

@@ -24,7 +24,6 @@ from simthrow.export.files import LoadedThrow
 from simthrow.export.stream import SampledTrajectory
 from simthrow.io import jsonable
 from simthrow.model.arm import Arm
-from simthrow.model.scene import with_ball
 from simthrow.simulate.control import PositionControl, with_motors
 from simthrow.simulate.rollout import Rollout, simulate
 
@@ -79,7 +78,6 @@ def replay(loaded: LoadedThrow, arm: Arm, controller: str = "position", *, arm_g
     if controller not in CONTROLLERS:
         raise InputError(f"unknown controller {controller!r}; use one of {', '.join(CONTROLLERS)}")
     check_match(loaded, arm, arm_given)
-    arm = with_ball(arm)
     notes = []
     stream = loaded.stream()
     trajectory = SampledTrajectory(stream)

@@ -61,7 +61,7 @@ from simthrow.flight.base import FlightModel
 from simthrow.flight.vacuum import VACUUM
 from simthrow.io import atomic_write, jsonable
 from simthrow.model.arm import Arm
-from simthrow.model.scene import find_ball
+from simthrow.model.scene import build_scene
 from simthrow.simulate.release import (ReleaseSensitivity, ReleaseTiming, ball_flight_model,
                                        held_ball_state, landings_from, trajectory_sensitivity)
 from simthrow.simulate.rollout import Rollout, simulate
@@ -228,15 +228,16 @@ def robustness(arm: Arm, trajectory, planned_landing, *, jitter: float, speed_er
     mean_delay = timing.event(t_r).actual_release_time - t_r
     nominal = t_r + mean_delay + (1.0 + s) * dt
     kwargs = dict(rollout_kwargs or {})
-    h = float((kwargs.get("timestep") or arm.model.opt.timestep))
+    if "scene" not in kwargs:
+        kwargs["scene"] = build_scene(arm, timestep=kwargs.pop("timestep", None), integrator=kwargs.pop("integrator", None))
+    h = kwargs["scene"].timestep
     settle = max(0.05, float(-nominal.min()) + 2 * h)  # the rollout starts before the earliest release
     rollout = simulate(arm, trajectory, release_time=float(nominal.max()) + 2 * h, settle=settle, **kwargs)
     states = ball_states(rollout, nominal, 1.0 + s)
     if flight == "model":
         landings = landings_from(flight_model, states[:, :3], states[:, 7:10])
     else:
-        scene = find_ball(rollout.model, arm.chain)
-        ball_model = ball_flight_model(rollout.model, scene.body_id)
+        ball_model = ball_flight_model(rollout.model, kwargs["scene"].ball.body_id)
         jobs = jobs or default_jobs()
         size = batch_size(len(states), jobs, per_worker=4, largest=250)
         tasks = [(ball_model, np.array(b), MAX_FLIGHT) for b in batches(list(states), size)]
@@ -313,21 +314,3 @@ def write_plot(report: RobustnessReport, path) -> Path:
     path = check_plot_path(path)
     atomic_write(path, dispersion_plot(report, path.suffix.lower().lstrip(".")))
     return path
-
-
-def planned_throw(arm: Arm, accel=None, jerk=None, *, seed: int = 0, qdot_max=None) -> tuple:
-    """(arm as a throwing scene, KTOP solution, trajectory) of the farthest throw within the limits,
-    as :func:`simthrow.pipeline.validate.validate` plans it (same defaults)."""
-    from simthrow.errors import InfeasibleError
-    from simthrow.model.scene import with_ball
-    from simthrow.optimize.solve import optimize
-    from simthrow.pipeline.validate import check_scene, trajectory_limits
-    from simthrow.trajectory.throw import plan_throw
-
-    arm = with_ball(arm)
-    check_scene(arm)
-    accel, jerk = trajectory_limits(arm, accel, jerk)
-    solution = optimize(arm, "ktop", accel=accel, jerk=jerk, qdot_max=qdot_max, seed=seed)
-    if not solution.valid:
-        raise InfeasibleError(f"no release state of arm {arm.name!r} within these limits reaches the landing plane")
-    return arm, solution, plan_throw(solution.q, solution.qdot, solution.limits())

@@ -46,7 +46,7 @@ import numpy as np
 
 from simthrow.errors import InputError, ModelError
 from simthrow.export.stream import Stream, check_rate
-from simthrow.model.scene import chain_motors
+from simthrow.model.motors import joint_actuators
 
 INTERPOLATIONS = ("hold", "linear")
 """How the servo's set-point goes from one stream sample to the next."""
@@ -103,39 +103,41 @@ def is_position_actuator(model: mujoco.MjModel, a: int) -> bool:
 
 
 def is_motor(model: mujoco.MjModel, a: int) -> bool:
+    """True for a motor: force = gain * ctrl (no dynamics, no bias)."""
     return (model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE
             and model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
             and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE)
 
 
-def chain_actuators(model: mujoco.MjModel, arm) -> np.ndarray:
+def chain_actuators(model: mujoco.MjModel, chain) -> np.ndarray:
     """The one actuator of each chain joint (ModelError if a joint has none or several)."""
     ids = []
-    for jname, acts in zip(arm.joint_names, chain_motors(model, arm.chain)):
+    for jname, acts in zip(chain.joint_names, joint_actuators(model, chain)):
         if len(acts) != 1:
             raise ModelError(f"chain joint {jname!r} has {len(acts) or 'no'} actuator(s); it needs exactly one")
         ids.append(acts[0])
-    return np.array(ids)
+    return np.array(ids, dtype=int)
 
 
-def has_position_actuators(model: mujoco.MjModel, arm) -> bool:
+def has_position_actuators(model: mujoco.MjModel, chain) -> bool:
     """True when every chain joint is driven by a MuJoCo position servo."""
     try:
-        ids = chain_actuators(model, arm)
+        ids = chain_actuators(model, chain)
     except ModelError:
         return False
     return all(is_position_actuator(model, int(a)) for a in ids)
 
 
 def with_motors(arm):
-    """(arm, swapped): the arm itself and () when its chain actuators are motors; else the same arm
-    in a copy of its model whose non-motor chain actuators became motors (gear and force range kept,
-    control unlimited), and the names of the actuators swapped. The user's file is not touched."""
+    """(arm, swapped): the arm itself and () when no chain actuator needs swapping; else the same
+    arm in a copy of its model whose non-motor chain actuators became motors (gear and force range
+    kept, control unlimited), and the names of the actuators swapped. The user's file is not
+    touched."""
     from simthrow.model.arm import Arm, compile_spec
     from simthrow.model.kinematics import SerialChain
 
     model = arm.model
-    acts = [a for group in chain_motors(model, arm.chain) for a in group]
+    acts = [a for group in joint_actuators(model, arm.chain) for a in group]
     swap = [a for a in acts if not is_motor(model, a)]
     if not swap:
         return arm, ()
@@ -165,14 +167,14 @@ class StreamServo:
     """The servo of one rollout: the stream's set-points at any simulation time and the control
     that tracks them. Built by the rollout (which owns the model, the data and the ball)."""
 
-    def __init__(self, control: PositionControl, stream: Stream, model: mujoco.MjModel, arm, inverse,
+    def __init__(self, control: PositionControl, stream: Stream, model: mujoco.MjModel, chain, inverse,
                  torque_limit: np.ndarray):
         self.control = control
         self.stream = stream
         self.t_samples = stream.trajectory_time
         self.q_cmd = stream.positions
         self.qd_cmd = stream.velocities
-        self.ids = chain_actuators(model, arm)
+        self.ids = chain_actuators(model, chain)
         own = control.own_actuators
         position_model = all(is_position_actuator(model, int(a)) for a in self.ids)
         if own is None:
@@ -189,7 +191,7 @@ class StreamServo:
         self.torque_limit = np.asarray(torque_limit, dtype=float)  # [N m] at the joint, inf where none
         self.gear = model.actuator_gear[self.ids, 0].copy()
         self.gain = self.gear * model.actuator_gainprm[self.ids, 0]
-        n = arm.n
+        n = chain.n
         self._zero = np.zeros(n)
         if self.own:
             self.kp = model.actuator_gainprm[self.ids, 0] * self.gear ** 2

@@ -2,6 +2,13 @@
 the weld ``grip``; the weld lets go at the release instant; the ball flies until its centre crosses
 the landing plane z = 0 going down.
 
+Scene
+-----
+The model simulated is the arm's throwing scene (:func:`simthrow.model.scene.build_scene`: the arm,
+the free ball on its end-effector site, the weld ``grip`` whose solref follows the timestep
+simulated, motors on the chain joints). A caller that runs several stages builds it once, after the
+timestep and integrator are known, and passes it as ``scene=``; otherwise :func:`simulate` builds it.
+
 Control (computed torque, zero-order hold)
 ------------------------------------------
 Once per timestep h, at the start of step k (trajectory time t_k), the motors get
@@ -33,12 +40,22 @@ flight. The ball state recorded at index K is the release state.
 A release at another instant t_a (a gripper's latency and jitter, :mod:`simthrow.simulate.release`)
 splits the step that contains it: with the weld on, MuJoCo steps the fraction ``f = t_a - t_k`` of
 the step (``model.opt.timestep`` set to f), the weld is switched off and the ball's state taken
-there, then the remaining ``h - f`` is stepped, both under the control of step k (a zero-order hold
-does not care where the step is cut). The release is then exact to the integrator's accuracy, not
-quantised to the timestep: snapping t_a to the nearest boundary instead would make an error of up
-to h/2 = 0.5 ms, 2.5 cm on the 6R's farthest throw (about 5 cm per ms). The rows stay on the
-regular grid; ``release_index`` is the row at the start of the split step and ``release_time`` is
-t_a. The grid (and every number of a release at t_R) is unchanged.
+there, then the remaining ``h - f`` is stepped. The control is that of step k with the held ball's
+feedforward for the first part and the bare arm's for the rest (as after a release on a step
+boundary; the feedback is the step start's). The release is then exact to the integrator's
+accuracy, not quantised to the timestep: snapping t_a to the nearest boundary instead would make an
+error of up to h/2 = 0.5 ms, 2.5 cm on the 6R's farthest throw (about 5 cm per ms). The rows stay
+on the regular grid; ``release_index`` is the row at the start of the split step and
+``release_time`` is t_a. The grid (and every number of a release at t_R) is unchanged.
+
+Other controllers
+-----------------
+``controller=PositionControl(...)`` replaces computed torque by the robot's own interface: the
+trajectory sampled at the controller rate and tracked by joint position servos
+(:mod:`simthrow.simulate.control`). ``release_on_state`` lets go when the measured joints reach the
+release state instead of at a time: at the start of each step the projection
+``s = qdot_R . (q - q_R) / |qdot_R|^2`` [s] and its rate are extrapolated, and the step is split
+where s is predicted to cross zero.
 
 Landing
 -------
@@ -54,7 +71,6 @@ Every step is checked: any MuJoCo warning or a non-finite state raises Simulatio
 from __future__ import annotations
 
 import contextlib
-import copy
 import math
 from dataclasses import dataclass, field
 
@@ -63,8 +79,10 @@ import numpy as np
 
 from simthrow.model.arm import Arm
 from simthrow.simulate.dynamics import InverseDynamics
-from simthrow.errors import ModelError, SimthrowError, SimulationError
-from simthrow.model.scene import BALL_BODY, GRIP, BallScene, chain_motors, find_ball
+from simthrow.errors import InputError, ModelError, SimthrowError, SimulationError
+from simthrow.model.rotations import quat_to_mat
+from simthrow.model.motors import chain_motors, torque_limits
+from simthrow.model.scene import INTEGRATORS, BallScene, ThrowScene, build_scene  # noqa: F401 (INTEGRATORS: re-exported)
 from simthrow.trajectory.throw import ThrowTrajectory
 
 _RESIDUAL_TOL = 1e-9  # [m, rad] weld residual allowed at the start (the ball is placed in the grip)
@@ -106,7 +124,7 @@ class Rollout:
     ranges); q_ref, qd_ref (T, n): the planned joint positions [rad] and speeds [rad/s] at those times.
 
     Release: ``release_time`` [s] and ``release_index``, the row at the start of the step in which
-    the weld lets go (at that row itself unless the release splits the step); the ball centre's position [m] and velocity
+    the weld lets go (at that row itself unless the release splits that step); the ball centre's position [m] and velocity
     [m/s] there (``ball_release_*``), the site's (``site_release_*``, from the simulated joint state).
     Landing: ``landing_time`` [s] (trajectory time), ``landing_point`` (2,) [m] on z = 0,
     ``landing_index``: the row at the start of the step in which the ball lands.
@@ -155,13 +173,13 @@ class Rollout:
 
     @property
     def release_q(self) -> np.ndarray:
-        """Simulated joint positions (n,) [rad] at the release (inside the step that starts at
-        ``release_index`` when the release splits that step)."""
+        """Simulated joint positions (n,) [rad] at the release."""
         return self.q[self.release_index] if self.release_joint_q is None else self.release_joint_q
 
     @property
     def release_qd(self) -> np.ndarray:
-        """Simulated joint speeds (n,) [rad/s] at the release."""
+        """Simulated joint speeds (n,) [rad/s] at the release (inside the step that starts at
+        ``release_index`` when the release splits that step)."""
         return self.qd[self.release_index] if self.release_joint_qd is None else self.release_joint_qd
 
     @property
@@ -169,58 +187,9 @@ class Rollout:
         return len(self.times) - 1
 
 
-@dataclass(frozen=True)
-class _Motors:
-    ids: np.ndarray  # (n,) actuator of each chain joint
-    gain: np.ndarray  # (n,) joint torque per unit ctrl (gear * gainprm)
-    gear: np.ndarray
-    gainprm: np.ndarray
-    ctrl_lo: np.ndarray
-    ctrl_hi: np.ndarray
-    force_lo: np.ndarray
-    force_hi: np.ndarray
-    ctrl_limited: bool
-    force_limited: bool
-
-
-def _chain_motors(model: mujoco.MjModel, arm: Arm) -> _Motors:
-    ids, gear, gainprm = [], [], []
-    for jname, motors in zip(arm.joint_names, chain_motors(model, arm.chain)):
-        if len(motors) != 1:
-            what = "no actuator" if not motors else f"{len(motors)} actuators"
-            raise ModelError(f"chain joint {jname!r} has {what}; it needs exactly one motor "
-                             "(simthrow.model.scene.add_ball adds missing ones)")
-        a = motors[0]
-        aname = model.actuator(a).name or f"#{a}"
-        if (model.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE
-                or model.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED
-                or model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE):
-            raise ModelError(f"actuator {aname!r} of joint {jname!r} is not a motor (force = gain * ctrl); "
-                             "simthrow's torque controller needs <motor> actuators on the chain")
-        if model.actuator_gear[a, 0] * model.actuator_gainprm[a, 0] == 0.0:
-            raise ModelError(f"actuator {aname!r} has zero gear or gain")
-        ids.append(a)
-        gear.append(float(model.actuator_gear[a, 0]))
-        gainprm.append(float(model.actuator_gainprm[a, 0]))
-    ids = np.array(ids)
-    inf = np.full(len(ids), np.inf)
-    clamp_ctrl = not (model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
-    climited = model.actuator_ctrllimited[ids].astype(bool) & clamp_ctrl
-    flimited = model.actuator_forcelimited[ids].astype(bool)
-    gear, gainprm = np.array(gear), np.array(gainprm)
-    return _Motors(ids=ids, gain=gear * gainprm, gear=gear, gainprm=gainprm,
-                   ctrl_lo=np.where(climited, model.actuator_ctrlrange[ids, 0], -inf),
-                   ctrl_hi=np.where(climited, model.actuator_ctrlrange[ids, 1], inf),
-                   force_lo=np.where(flimited, model.actuator_forcerange[ids, 0], -inf),
-                   force_hi=np.where(flimited, model.actuator_forcerange[ids, 1], inf),
-                   ctrl_limited=bool(climited.any()), force_limited=bool(flimited.any()))
-
-
 def _ball_centre_state(ball: BallScene, qpos: np.ndarray, qvel: np.ndarray) -> tuple:
     """Ball centre position and velocity in the world from the free joint's qpos (7,) and qvel (6,)."""
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, qpos[3:7])
-    rot = rot.reshape(3, 3)
+    rot = quat_to_mat(qpos[3:7])
     return qpos[:3] + rot @ ball.com, qvel[:3] + rot @ np.cross(qvel[3:6], ball.com)
 
 
@@ -229,9 +198,7 @@ def _ball_centre_z(ball: BallScene, qpos: np.ndarray) -> float:
     adr = ball.qpos_adr
     z = float(qpos[adr + 2])
     if ball.com.any():
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, qpos[adr + 3:adr + 7])
-        z += float(rot[6:9] @ ball.com)
+        z += float(quat_to_mat(qpos[adr + 3:adr + 7])[2] @ ball.com)
     return z
 
 
@@ -249,44 +216,22 @@ def _crossing(z0: float, vz: float, gz: float, h: float) -> float:
     return min(max(min(inside), 0.0), h)
 
 
-INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
-               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
-"""MuJoCo integrators by name, for :func:`prepare_model`."""
-
-
-def prepare_model(arm: Arm, timestep: float | None = None, integrator: str | None = None) -> mujoco.MjModel:
-    """The arm's model, or a copy with another timestep [s] and/or integrator (a name of
-    :data:`INTEGRATORS`). The shipped arms use RK4 at 1 ms, under which free flight is exact."""
-    model = arm.model
-    if timestep is None and integrator is None:
-        return model
-    model = copy.deepcopy(model)
-    if timestep is not None:
-        if not (math.isfinite(timestep) and timestep > 0):
-            raise SimthrowError(f"timestep must be positive, got {timestep}")
-        model.opt.timestep = float(timestep)
-    if integrator is not None:
-        key = str(integrator).lower()
-        if key not in INTEGRATORS:
-            raise SimthrowError(f"unknown integrator {integrator!r}; use one of {', '.join(INTEGRATORS)}")
-        model.opt.integrator = INTEGRATORS[key]
-    return model
-
-
 FEEDFORWARDS = ("midpoint", "start")
 """Where the feedforward is evaluated: "midpoint" (the default; reference state in the middle of the
 step, step-average acceleration) or "start" (reference state and acceleration at the step start, the
 naive zero-order hold; kept to measure the difference, see docs/validation.md)."""
 
 
-def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = None,
-             integrator: str | None = None, release_offset: int = 0, gains: Gains = Gains(), feedforward: str = "midpoint",
-             settle: float = 0.05, max_flight: float = 10.0, ball: str = BALL_BODY,
-             weld: str = GRIP, release_time: float | None = None, controller=None, stream=None,
+def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None = None,
+             timestep: float | None = None, integrator: str | None = None, release_offset: int = 0,
+             gains: Gains = Gains(), feedforward: str = "midpoint", settle: float = 0.05,
+             max_flight: float = 10.0, release_time: float | None = None, controller=None, stream=None,
              release_on_state: bool = False) -> Rollout:
-    """Execute ``trajectory`` with the arm's model (or a copy with another ``timestep`` [s] or
-    ``integrator``, see :func:`prepare_model`) and throw the ball.
+    """Execute ``trajectory`` in the arm's throwing scene and throw the ball.
+
+    scene: the scene to simulate (:func:`simthrow.model.scene.build_scene` of this arm, with the
+    timestep and integrator of the run); when None it is built here with ``timestep`` [s] and
+    ``integrator`` (None: the arm's own). Give either a scene or those two, not both.
 
     The arm rests at the start pose for at least ``settle`` [s] before the motion starts; the weld is
     switched off at the release step, or ``release_offset`` steps later (negative: earlier; for tests
@@ -298,12 +243,10 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
     controller: None for computed torque (the module docstring), or a
     :class:`simthrow.simulate.control.PositionControl`: the trajectory sampled at its rate (or the
     given ``stream``, a :class:`simthrow.export.stream.Stream`) tracked by joint position servos.
-    release_on_state: let go when the measured joints reach the release state (the projection of
-    ``q - q_R`` on ``qdot_R`` crosses zero, predicted within the step and split there) instead of at
-    a time.
+    release_on_state: let go when the measured joints reach the release state (module docstring).
 
     Raises SimulationError on any MuJoCo warning, a non-finite state, or a ball that does not land;
-    ModelError if the model is not a throwing scene (:func:`simthrow.model.scene.find_ball`).
+    ModelError if the arm cannot be made a throwing scene (:func:`simthrow.model.scene.find_ball`).
     """
     if trajectory.n != arm.n:
         raise SimthrowError(f"the trajectory has {trajectory.n} joints, arm {arm.name!r} has {arm.n}")
@@ -314,30 +257,35 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
     if feedforward not in FEEDFORWARDS:
         raise SimthrowError(f"unknown feedforward {feedforward!r}; use one of {', '.join(FEEDFORWARDS)}")
     if release_time is not None and (release_offset or release_on_state):
-        raise SimthrowError("give a release time, a release offset or release_on_state, not several")
+        raise InputError("give a release time, a release offset or release_on_state, not several")
     if release_time is not None and not math.isfinite(float(release_time)):
-        raise SimthrowError(f"release time must be finite, got {release_time}")
-    model = prepare_model(arm, timestep, integrator)
+        raise InputError(f"release time must be finite, got {release_time}")
+    if scene is None:
+        scene = build_scene(arm, timestep=timestep, integrator=integrator)
+    elif timestep is not None or integrator is not None:
+        raise InputError("give simulate() either a scene or a timestep/integrator to build one, not both")
+    elif scene.arm is not arm and scene.chain.joint_names != arm.joint_names:
+        raise InputError(f"the scene was built for arm {scene.arm.name!r}, not for {arm.name!r}")
+    model = scene.model
     h = float(model.opt.timestep)
-    scene = find_ball(model, arm.chain, body=ball, weld=weld)
-    inv = InverseDynamics(model, arm, scene)
+    ball = scene.ball
+    chain = scene.chain
+    inv = InverseDynamics(scene)
     servo = None
     if controller is None:
-        motors = _chain_motors(model, arm)
-        act_ids, torque_of = motors.ids, None
+        motors = scene.motors if scene.motors is not None else chain_motors(model, chain)  # raises for non-motors
+        act_ids = motors.ids
     else:
         from simthrow.export.stream import sample_stream
         from simthrow.simulate.control import StreamServo
-        from simthrow.simulate.dynamics import torque_limits
 
         if stream is None:
             stream = sample_stream(trajectory, controller.rate)
-        limit = torque_limits(arm)
-        servo = StreamServo(controller, stream, model, arm, inv, np.full(arm.n, np.inf) if limit is None else limit)
+        limit = torque_limits(model, chain)
+        servo = StreamServo(controller, stream, model, chain, inv, np.full(arm.n, np.inf) if limit is None else limit)
         act_ids = servo.ids
-    chain = arm.chain
     qadr, vadr = chain.qpos_adr, chain.dof_adr
-    bq, bv = scene.qpos_adr, scene.dof_adr
+    bq, bv = ball.qpos_adr, ball.dof_adr
     t_r = float(trajectory.release_time)
 
     # Step k starts at trajectory time t_r + (k - k_release) h: the planned release is a step boundary.
@@ -355,7 +303,7 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
     k_end_traj = k_release + int(math.ceil((trajectory.duration - t_r) / h - 1e-9))
     k_max = max(k_end_traj, k_free + int(math.ceil(max_flight / h)))
     if release_on_state:
-        k_free = k_max + 1  # not yet known
+        k_free = k_max + 1  # not known yet
     times = t_r + (np.arange(k_max + 1) - k_release) * h
 
     # Reference at the step starts (feedback) and the feedforward state of each step.
@@ -372,11 +320,11 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
     data.qpos[qadr] = q_ref[0]
     data.qvel[:] = 0.0
     mujoco.mj_kinematics(model, data)
-    pos, quat = scene.held_pose(data)
+    pos, quat = ball.held_pose(data)
     data.qpos[bq:bq + 3] = pos
     data.qpos[bq + 3:bq + 7] = quat
     mujoco.mj_forward(model, data)
-    _check_grip_residual(data, scene)
+    _check_grip_residual(data, ball)
 
     rows = k_max + 1
     qpos_log = np.empty((rows, model.nq))
@@ -385,18 +333,16 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
     torque_log = np.empty((rows, arm.n))
     kp, kd = gains.kp, gains.kd
     gravity = model.opt.gravity.copy()
-    ball_release = site_release = landing = joint_release = None
-    t_release = None
-    z_prev = None
-    flight_start = None  # (trajectory time, ball centre position, velocity) of the current free step start
+    ball_release = site_release = landing = joint_release = t_release = z_prev = None
+    flight_start = None  # (trajectory time, ball centre position, velocity) at the start of the free step
     q_rel = np.asarray(trajectory.q_release, dtype=float)
     qd_rel = np.asarray(trajectory.qdot_release, dtype=float)
     qd_rel2 = float(qd_rel @ qd_rel)
 
     def let_go(t):
         nonlocal ball_release, site_release, joint_release, t_release, z_prev
-        data.eq_active[scene.weld_id] = 0
-        ball_release = _ball_centre_state(scene, data.qpos[bq:bq + 7], data.qvel[bv:bv + 6])
+        data.eq_active[ball.weld_id] = 0
+        ball_release = _ball_centre_state(ball, data.qpos[bq:bq + 7], data.qvel[bv:bv + 6])
         p, v = chain.release(data.qpos[qadr], data.qvel[vadr])
         site_release = (p[0], v[0])
         joint_release = (data.qpos[qadr].copy(), data.qvel[vadr].copy())
@@ -413,6 +359,16 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
         finally:
             model.opt.timestep = h
 
+    def control(k, held):
+        if servo is not None:
+            return servo(times[k], data.qpos[qadr], data.qvel[vadr], held)
+        tau, mass = inv(q_ff[k], qd_ff[k], qdd_ff[k], held=held)
+        tau += mass @ (kp * (q_ref[k] - qpos_log[k, qadr]) + kd * (qd_ref[k] - qvel_log[k, vadr]))
+        ctrl = tau / motors.gain
+        if motors.ctrl_limited:
+            ctrl = np.clip(ctrl, motors.ctrl_lo, motors.ctrl_hi)
+        return ctrl, motors.applied(ctrl) if motors.force_limited else ctrl * motors.gain
+
     k = 0
     with _captured_warnings() as warning_texts:
         while True:
@@ -428,18 +384,8 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
             if k == k_free and split == 0.0:
                 let_go(times[k])
             if k > k_free or (k == k_free and split == 0.0):
-                flight_start = (times[k],) + _ball_centre_state(scene, qpos_log[k, bq:bq + 7], qvel_log[k, bv:bv + 6])
-            def control(held):
-                if servo is not None:
-                    return servo(times[k], data.qpos[qadr], data.qvel[vadr], held)
-                tau, mass = inv(q_ff[k], qd_ff[k], qdd_ff[k], held=held)
-                tau += mass @ (kp * (q_ref[k] - qpos_log[k, qadr]) + kd * (qd_ref[k] - qvel_log[k, vadr]))
-                ctrl = tau / motors.gain
-                if motors.ctrl_limited:
-                    ctrl = np.clip(ctrl, motors.ctrl_lo, motors.ctrl_hi)
-                return ctrl, _applied(ctrl, motors) if motors.force_limited else ctrl * motors.gain
-
-            ctrl, applied = control(k < k_free or (k == k_free and split > 0.0))
+                flight_start = (times[k],) + _ball_centre_state(ball, qpos_log[k, bq:bq + 7], qvel_log[k, bv:bv + 6])
+            ctrl, applied = control(k, k < k_free or (k == k_free and split > 0.0))
             ctrl_log[k, act_ids] = ctrl
             torque_log[k] = applied
             if (landing is not None and k >= k_end_traj) or k == k_max:
@@ -451,16 +397,14 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
                     _raise_warning(data, times[k] + split, warning_texts)
                 let_go(times[k] + split)
                 flight_start = (times[k] + split,) + ball_release
-                # the rest of the step: the same feedback, the feedforward (or gravity compensation)
-                # without the ball, as after a release on a step boundary
-                data.ctrl[act_ids] = control(False)[0]
+                data.ctrl[act_ids] = control(k, False)[0]  # the rest of the step without the ball
                 step(h - split)
             else:
                 step(h)
             if data.warning.number.any():  # mj_step's own checks flag a non-finite state as a warning
                 _raise_warning(data, times[k + 1], warning_texts)
             if landing is None and t_release is not None:
-                z_new = _ball_centre_z(scene, data.qpos)
+                z_new = _ball_centre_z(ball, data.qpos)
                 if z_prev > 0.0 >= z_new:  # the downward crossing (a release below z = 0 first rises through it)
                     t0, p0, v0 = flight_start
                     tc = _crossing(p0[2], v0[2], float(gravity[2]), times[k] + h - t0)
@@ -472,7 +416,8 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
                               "the release falls after the end of the rollout")
     if landing is None:
         z, vz = float(ball_release[0][2]), float(ball_release[1][2])
-        if z + max(vz, 0.0) ** 2 / (2.0 * -float(gravity[2]) if gravity[2] < 0 else 1.0) < 0.0:
+        g = -float(gravity[2])
+        if g > 0 and z + max(vz, 0.0) ** 2 / (2.0 * g) < 0.0:
             raise SimulationError(f"the ball was released at z = {z:+.3f} m, below the landing plane z = 0, "
                                   "and never rises to it (did the arm follow the trajectory?)")
         raise SimulationError(f"the ball did not come down to the landing plane within {max_flight:g} s "
@@ -490,15 +435,9 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, timestep: float | None = 
         ball_dof_adr=bv, release_joint_q=joint_release[0], release_joint_qd=joint_release[1])
 
 
-def _applied(ctrl: np.ndarray, motors: _Motors) -> np.ndarray:
-    """Joint torque [N m] of motors driven with ``ctrl``: the actuator force ``gainprm * ctrl``,
-    clamped to its force range, times the gear."""
-    return motors.gear * np.clip(motors.gainprm * ctrl, motors.force_lo, motors.force_hi)
-
-
-def _check_grip_residual(data, scene: BallScene) -> None:
+def _check_grip_residual(data, ball: BallScene) -> None:
     rows = [(i) for i in range(data.nefc)
-            if data.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_EQUALITY and data.efc_id[i] == scene.weld_id]
+            if data.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_EQUALITY and data.efc_id[i] == ball.weld_id]
     if rows and float(np.max(np.abs(data.efc_pos[rows]))) > _RESIDUAL_TOL:
         raise ModelError("the ball could not be placed in the grip without a weld residual "
                          f"({float(np.max(np.abs(data.efc_pos[rows]))):.2e}); check the weld's relpose")
