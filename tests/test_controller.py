@@ -152,3 +152,33 @@ def test_bad_controller_settings_are_refused():
             PositionControl(**bad)
     with pytest.raises(InputError):
         ServoGains(frequency=0.0)
+
+
+def test_validate_runs_a_position_servo_model_as_it_is_and_swaps_motors_for_computed_torque():
+    from simthrow.model.limits import LimitOverrides
+    from simthrow.pipeline import ThrowConfig, run
+
+    arm = menagerie_like_ur5e()
+    limits = LimitOverrides(velocity=0.5, accel=2.0)
+    own = run(arm, ThrowConfig(limits=limits, controller=PositionControl(rate=500), tolerance=1.0))
+    assert own.controller["name"] == "position" and not own.notes
+    assert own.torques.within_limits  # the model's servo clips at its force range
+    ct = run(arm, ThrowConfig(limits=limits))
+    assert ct.controller == {"name": "computed-torque"}
+    assert "shoulder_pan" in ct.notes[0] and "swapped" in ct.notes[0]
+    assert ct.landing_error < 0.2 * own.landing_error  # (computed torque is clipped at 150 N m here too)
+
+
+def test_learned_stream_through_validate_lands_within_centimetres(capsys):
+    import json
+
+    from simthrow.cli import main
+
+    code = main(["validate", "--arm", "rr", "--controller", "position", "--rate", "500", "--correction", "learn",
+                 "--json", "--tolerance", "50"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0
+    learning = out["controller"]["learning"]["landing_errors"]
+    assert learning[-1] < 0.2 * learning[0] and out["landing_error"] == pytest.approx(learning[-1], abs=1e-12)
+    assert main(["validate", "--arm", "rr", "--rate", "500"]) == 2  # --rate goes with --controller position
+    assert "goes with" in capsys.readouterr().err

@@ -156,3 +156,26 @@ def test_hermite_interpolation_is_exact_for_cubics():
     np.testing.assert_allclose(v, np.stack([sum(i * c[i] * x ** (i - 1) for i in range(1, 4)) for x in t]), atol=1e-12)
     with pytest.raises(InputError):
         hermite(times, pos, vel, [1.5])
+
+
+def test_validate_reports_the_release_and_the_compensation_removes_the_latency(capsys):
+    import json
+
+    from simthrow.cli import main
+
+    assert main(["validate", "--arm", "rr", "--release-latency", "0.05", "--json"]) == 1  # lands far off
+    late = json.loads(capsys.readouterr().out)
+    assert set(late["release"]) == {"latency", "jitter", "compensated", "command_time", "actual_release_time"}
+    assert late["release"]["actual_release_time"] == pytest.approx(late["trajectory"]["release_time"] + 0.05, abs=1e-12)
+    assert late["landing_error"] > 0.1
+    assert main(["validate", "--arm", "rr", "--release-latency", "0.05", "--compensate", "--json"]) == 0
+    comp = json.loads(capsys.readouterr().out)
+    assert comp["release"]["compensated"] is True
+    assert comp["release"]["command_time"] == pytest.approx(comp["trajectory"]["release_time"] - 0.05, abs=1e-12)
+    assert comp["landing_error"] < 1e-4
+    # a jitter is drawn from the seed: the same seed gives the same release
+    runs = []
+    for _ in range(2):
+        assert main(["validate", "--arm", "rr", "--release-jitter", "0.001", "--seed", "3", "--json", "--tolerance", "1e4"]) == 0
+        runs.append(json.loads(capsys.readouterr().out)["release"]["actual_release_time"])
+    assert runs[0] == runs[1] != comp["trajectory"]["release_time"]

@@ -7,7 +7,7 @@ import time
 
 from simthrow.cli.common import add_arm_options, add_limit_options, arm_from_args, fmt_vec, limits_from_args, positive_number
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
-from simthrow.cli.robustness import non_negative_number
+from simthrow.cli.robot import non_negative_number
 from simthrow.io import to_json
 
 

@@ -9,17 +9,8 @@ import sys
 from simthrow.cli.common import (CliError, add_arm_options, add_limit_options, arm_from_args, fmt_vec,
                                  int_at_least, limits_from_args)
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.cli.robot import non_negative_number
 from simthrow.io import to_json
-
-
-def non_negative_number(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (x >= 0 and x < float("inf")):
-        raise argparse.ArgumentTypeError(f"must be finite and >= 0, got {text}")
-    return x
 
 
 def add_parser(sub) -> None:

@@ -8,6 +8,7 @@ from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.pipeline import DEFAULT_TOLERANCE, ThrowConfig, ValidationReport, run
 from simthrow.simulate.rollout import INTEGRATORS
 from simthrow.cli.common import add_arm_options, add_limit_options, arm_from_args, fmt_vec, limits_from_args, positive_number
+from simthrow.cli.robot import add_controller_options, add_release_options, controller_from_args, release_from_args
 from simthrow.cli.video import add_video_options, video_options
 
 
@@ -32,6 +33,8 @@ def add_parser(sub) -> None:
                      help="simulate with this timestep [s] instead of the model's")
     sim.add_argument("--integrator", choices=sorted(INTEGRATORS), type=str.lower,
                      help="simulate with this integrator instead of the model's (free flight is exact with rk4)")
+    add_release_options(p)
+    add_controller_options(p)
     p.set_defaults(run=main)
 
 
@@ -39,7 +42,8 @@ def config_from_args(args) -> ThrowConfig:
     """The ThrowConfig of validate's options (every value checked by the library)."""
     return ThrowConfig(limits=limits_from_args(args), seed=args.seed, timestep=args.timestep,
                        integrator=args.integrator, torque_feasible=args.torque_feasible,
-                       tolerance=args.tolerance * 1e-3, video=video_options(args))
+                       tolerance=args.tolerance * 1e-3, video=video_options(args),
+                       release=release_from_args(args), controller=controller_from_args(args))
 
 
 def main(args) -> int:
@@ -70,6 +74,7 @@ def summary(report: ValidationReport) -> str:
         f"    ball vs site      {_norm(d.grip_shift) * mm:.4f} mm "
         f"(position {_norm(d.ball_position_error) * 1e6:.3f} um, velocity {_norm(d.ball_velocity_error) * mm:.4f} mm/s)",
         f"    flight            {_norm(d.flight_shift) * mm:.2e} mm",
+        *_robot_lines(report),
         _torque_line(report),
         "  time                " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in report.timings.items()),
     ]
@@ -82,6 +87,24 @@ def summary(report: ValidationReport) -> str:
         f"{c.name} {c.value:.4g} {c.unit} (bound {c.bound:g})" for c in failed))
         + f" (landing error bound {report.tolerance * 1e3:g} mm)")
     return "\n".join(lines)
+
+
+def _robot_lines(report: ValidationReport) -> list:
+    """Release timing and controller lines, where they are not the ideal defaults."""
+    lines = []
+    e = report.release
+    if e is not None and (e.latency or e.jitter or e.actual_release_time != e.planned_release_time):
+        lines.append(f"  release             command at {e.command_time:.4f} s, let go at {e.actual_release_time:.4f} s "
+                     f"({(e.actual_release_time - e.planned_release_time) * 1e3:+.2f} ms; latency {e.latency * 1e3:g} ms"
+                     f"{', compensated' if e.compensated else ''}, jitter {e.jitter * 1e3:g} ms)")
+    c = report.controller or {}
+    if c.get("name") == "position":
+        t = c["tracking"]
+        lines.append(f"  controller          position servo at {c['rate']:g} Hz ({c['interpolation']}, "
+                     f"{c['frequency']:g} rad/s), correction {c['correction']}: max |q err| "
+                     f"{t['max_abs_q_error']:.2e} rad up to the release")
+    lines += [f"  note                {n}" for n in report.notes]
+    return lines
 
 
 def _torque_line(report: ValidationReport) -> str:

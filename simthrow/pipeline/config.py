@@ -18,6 +18,11 @@ Fields and defaults
 - ``tolerance`` [m]: largest landing error (simulated against predicted landing) that passes.
 - ``flight``: the flight model that predicts the landing (vacuum by default).
 - ``video``: :class:`VideoOptions`, or None for no video.
+- ``release``: the gripper's timing (:class:`simthrow.simulate.release.ReleaseTiming`: latency,
+  jitter, compensation); the default lets go exactly at the planned instant. A jitter is drawn from
+  ``seed``.
+- ``controller``: None for simthrow's computed torque, or the robot's own interface
+  (:class:`simthrow.simulate.control.PositionControl`: stream rate, servo, correction).
 """
 
 from __future__ import annotations
@@ -29,6 +34,8 @@ from pathlib import Path
 from simthrow.errors import InputError
 from simthrow.flight import VACUUM, FlightModel
 from simthrow.model.limits import LimitOverrides
+from simthrow.simulate.control import PositionControl
+from simthrow.simulate.release import ReleaseTiming
 from simthrow.simulate.rollout import INTEGRATORS, Gains
 
 DEFAULT_TOLERANCE = 1e-3
@@ -77,8 +84,18 @@ class ThrowConfig:
     tolerance: float = DEFAULT_TOLERANCE
     flight: FlightModel = VACUUM
     video: VideoOptions | None = None
+    release: ReleaseTiming = field(default_factory=ReleaseTiming)
+    controller: PositionControl | None = None
 
     def __post_init__(self):
+        if not isinstance(self.release, ReleaseTiming):
+            raise InputError("release must be a ReleaseTiming")
+        if self.controller is not None and not isinstance(self.controller, PositionControl):
+            raise InputError("controller must be None (computed torque) or a PositionControl")
+        if (self.controller is not None and self.controller.correction == "release-on-state"
+                and not self.release.ideal):
+            raise InputError("release on the measured state models a gripper that opens at the trigger: "
+                             "it does not combine with a release latency or jitter")
         if not isinstance(self.limits, LimitOverrides):
             raise InputError("limits must be a LimitOverrides")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:

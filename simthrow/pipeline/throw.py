@@ -42,7 +42,9 @@ from simthrow.pipeline.config import ThrowConfig, VideoOptions
 from simthrow.pipeline.torque_feasible import TorqueFeasibleThrow, farthest_torque_feasible
 from simthrow.render.video import RenderInfo, check_camera, check_video_options, check_video_path, render_throw
 from simthrow.render.overlay import summary_lines
-from simthrow.simulate.dynamics import TorqueReport, rollout_torques
+from simthrow.simulate.control import learn_stream, with_motors
+from simthrow.simulate.dynamics import TorqueReport, rollout_torques, summarise
+from simthrow.simulate.release import ReleaseEvent
 from simthrow.simulate.rollout import Gains, Rollout, simulate
 from simthrow.trajectory.throw import LimitMargins, ThrowTrajectory, plan_throw
 
@@ -158,7 +160,10 @@ class ValidationReport:
     as commanded (never clipped), against the actuators' torque limits; timings: wall-clock seconds
     of the stages (optimise, plan, simulate); torque_scale: the factor on the acceleration and jerk
     limits when the throw was made torque-feasible, else None; verdict: what was compared and whether
-    it held (``passed``); tolerance [m]: the landing-error bound; video: what was rendered, or None.
+    it held (``passed``); tolerance [m]: the landing-error bound; video: what was rendered, or None;
+    release: when the gripper was commanded and let go (:class:`simthrow.simulate.release.ReleaseEvent`);
+    controller: the controller's settings and how closely it tracked (``tracking``); notes: what
+    simthrow changed on the model to run it (e.g. motors swapped in for position servos).
     """
 
     arm: str
@@ -177,6 +182,9 @@ class ValidationReport:
     tolerance: float
     torque_scale: float | None = None
     video: RenderInfo | None = None
+    release: ReleaseEvent | None = None
+    controller: dict | None = None
+    notes: tuple = ()
 
     @property
     def passed(self) -> bool:
@@ -205,6 +213,12 @@ class ValidationReport:
             "torque_scale": self.torque_scale,
             "timings": self.timings,
         }
+        if self.release is not None:
+            out["release"] = self.release.to_dict()
+        if self.controller is not None:
+            out["controller"] = self.controller
+        if self.notes:
+            out["notes"] = list(self.notes)
         if self.video is not None:
             out["video"] = self.video.to_dict()
         return jsonable(out)
@@ -315,6 +329,12 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     within the limits reaches the landing plane, SimulationError when the simulation goes unstable,
     RenderError for video options that cannot work (before any work is done).
     """
+    notes = []
+    if config.controller is None:
+        arm, swapped = with_motors(arm)
+        if swapped:
+            notes.append(f"computed torque needs motors: actuators {', '.join(swapped)} were swapped for "
+                         "motors (gear and force range kept) on a copy of the model")
     scene = build_scene(arm, timestep=config.timestep, integrator=config.integrator)  # once per run
     check_scene(scene)
     if config.video is not None:
@@ -323,14 +343,41 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     timings = dict(planned.timings)
     solution = planned.solution
     t0 = time.perf_counter()
-    rollout = simulate(arm, planned.trajectory, scene=scene, gains=config.gains, release_offset=release_offset)
+    event = config.release.draw(planned.trajectory.release_time, config.seed)
+    kwargs = dict(scene=scene, gains=config.gains, release_offset=release_offset,
+                  release_time=None if config.release.ideal else event.actual_release_time)
+    control, learned = config.controller, None
+    if control is not None and control.correction == "learn":
+        learned = learn_stream(arm, planned.trajectory, control, solution.landing, iterations=control.iterations, **kwargs)
+        rollout = learned.rollout
+    else:
+        rollout = simulate(arm, planned.trajectory, controller=control,
+                           release_on_state=control is not None and control.correction == "release-on-state", **kwargs)
+    if control is not None and control.correction == "release-on-state":
+        t_r = planned.trajectory.release_time
+        event = ReleaseEvent(latency=0.0, jitter=0.0, compensated=False, command_time=rollout.release_time,
+                             actual_release_time=rollout.release_time, planned_release_time=t_r,
+                             error=rollout.release_time - t_r)
     timings["simulate"] = time.perf_counter() - t0
 
     planned_landing = np.array(solution.landing, dtype=float)
     decomposition = decompose(planned_landing, rollout, solution.q, solution.qdot)
     landing = rollout.landing_point
     landing_error = float(np.linalg.norm(landing - planned_landing))
-    torques = rollout_torques(arm, rollout)
+    if control is None:
+        torques = rollout_torques(arm, rollout)
+        controller = {"name": "computed-torque"}
+    else:
+        torques = summarise(arm, rollout.times, rollout.joint_torque, rollout.qd)  # applied (servo-clipped)
+        moving = (rollout.times >= 0.0) & (rollout.times <= rollout.release_time)
+        controller = {"name": "position", **control.to_dict(),
+                      "tracking": {"max_abs_q_error": float(np.max(np.abs(rollout.q - rollout.q_ref)[moving])),
+                                   "release_q_error": decomposition.q_error,
+                                   "release_qdot_error": decomposition.qdot_error}}
+        controller.pop("controller")
+        if learned is not None:
+            controller["learning"] = {"landing_errors": list(learned.misses),
+                                      "release_q_errors": list(learned.release_errors)}
     verdict = verdict_of(landing_error, planned.margins, torques, config)
     video = None
     if config.video is not None:
@@ -345,7 +392,8 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
         within_limits=planned.within_limits, rollout=rollout, landing=landing,
         distance=float(np.linalg.norm(landing)), landing_error=landing_error, decomposition=decomposition,
         torques=torques, timings=timings, verdict=verdict, tolerance=config.tolerance,
-        torque_scale=planned.torque_scale, video=video)
+        torque_scale=planned.torque_scale, video=video, release=event, controller=jsonable(controller),
+        notes=tuple(notes))
 
 
 def validate(arm: Arm, accel=None, jerk=None, *, seed: int = 0, velocity=None,

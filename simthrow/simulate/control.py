@@ -50,6 +50,10 @@ from simthrow.model.motors import joint_actuators
 
 INTERPOLATIONS = ("hold", "linear")
 """How the servo's set-point goes from one stream sample to the next."""
+CORRECTIONS = ("none", "release-on-state", "learn")
+"""How a position-controlled throw closes the gap the servo's lag leaves: not at all; by letting go
+when the measured joints reach the release state (instead of at the planned time); or by learning a
+corrected command stream from repeated runs (:func:`learn_stream`)."""
 
 
 @dataclass(frozen=True)
@@ -71,7 +75,8 @@ class ServoGains:
 class PositionControl:
     """A position-streaming controller: ``rate`` [Hz] of the command stream, ``interpolation`` of
     the set-point between samples, the servo ``gains`` and its feedforwards, and
-    ``own_actuators``: use the model's own position actuators (None: when it has them)."""
+    ``own_actuators``: use the model's own position actuators (None: when it has them);
+    ``correction``: one of :data:`CORRECTIONS`, ``iterations``: learning runs for "learn"."""
 
     rate: float = 1000.0
     interpolation: str = "hold"
@@ -79,17 +84,24 @@ class PositionControl:
     velocity_feedforward: bool = True
     gravity_compensation: bool = True
     own_actuators: bool | None = None
+    correction: str = "none"
+    iterations: int = 6
 
     def __post_init__(self):
         object.__setattr__(self, "rate", check_rate(self.rate))
         if self.interpolation not in INTERPOLATIONS:
             raise InputError(f"unknown interpolation {self.interpolation!r}; use one of {', '.join(INTERPOLATIONS)}")
+        if self.correction not in CORRECTIONS:
+            raise InputError(f"unknown correction {self.correction!r}; use one of {', '.join(CORRECTIONS)}")
+        if isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 0:
+            raise InputError(f"learning iterations must be an integer >= 0, got {self.iterations!r}")
 
     def to_dict(self) -> dict:
         return {"controller": "position", "rate": self.rate, "interpolation": self.interpolation,
                 "frequency": self.gains.frequency, "damping": self.gains.damping,
                 "velocity_feedforward": self.velocity_feedforward,
-                "gravity_compensation": self.gravity_compensation}
+                "gravity_compensation": self.gravity_compensation, "correction": self.correction,
+                **({"iterations": self.iterations} if self.correction == "learn" else {})}
 
 
 def is_position_actuator(model: mujoco.MjModel, a: int) -> bool:
