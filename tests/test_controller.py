@@ -181,4 +181,4 @@ def test_learned_stream_through_validate_lands_within_centimetres(capsys):
     learning = out["controller"]["learning"]["landing_errors"]
     assert learning[-1] < 0.2 * learning[0] and out["landing_error"] == pytest.approx(learning[-1], abs=1e-12)
     assert main(["validate", "--arm", "rr", "--rate", "500"]) == 2  # --rate goes with --controller position
-    assert "goes with" in capsys.readouterr().err
+    assert "go with --controller position" in capsys.readouterr().err
