@@ -137,12 +137,33 @@ def test_held_ball_between_steps_matches_a_release_split_there(throw6r):
     arm, sol, traj, on_time = throw6r
     held = simulate(arm, traj, release_time=traj.release_time + 0.05)  # still holding at every t below
     ts = traj.release_time + np.array([-0.61e-3, 0.137e-3, 0.52e-3])
-    p, v = held_ball_state(held, ts)
-    landings = landings_from(VACUUM, p, v)
-    for t, pi, li in zip(ts, p, landings):
-        r = simulate(arm, traj, release_time=t)
-        assert np.linalg.norm(r.ball_release_position - pi) < 1e-7
-        assert np.linalg.norm(r.landing_point - li) < 1e-4
+    for reference in ((), (arm.chain, traj)):
+        p, v = held_ball_state(held, ts, *reference)
+        landings = landings_from(VACUUM, p, v)
+        for t, pi, li in zip(ts, p, landings):
+            r = simulate(arm, traj, release_time=t)
+            assert np.linalg.norm(r.ball_release_position - pi) < 1e-7
+            assert np.linalg.norm(r.landing_point - li) < 1e-4
+
+
+def test_held_ball_of_a_high_jerk_arm_between_steps_per_control_rate():
+    """The Panda's jerk limits change the joint acceleration by up to 10 rad/s^2 within a
+    millisecond of the release. The Hermite of the recorded states matches rollouts released there
+    (torque held per 1 ms step); the plan plus the interpolated offset matches rollouts at 0.1 ms,
+    and the two differ by about 1 mm/s: the hold itself, not an interpolation error."""
+    from helpers_robot import planned_throw
+
+    arm, sol, traj = planned_throw(Arm.builtin("panda"))
+    ts = traj.release_time + np.array([-0.37e-3, 0.21e-3])
+    for timestep, reference in ((None, ()), (1e-4, (arm.chain, traj))):
+        held = simulate(arm, traj, release_time=traj.release_time + 0.01, timestep=timestep)
+        p, v = held_ball_state(held, ts, *reference)
+        for t, vi in zip(ts, v):
+            r = simulate(arm, traj, release_time=t, timestep=timestep)
+            assert np.linalg.norm(r.ball_release_velocity - vi) < 2e-5
+    coarse = held_ball_state(simulate(arm, traj, release_time=traj.release_time + 0.01), ts)[1]
+    fine = held_ball_state(simulate(arm, traj, release_time=traj.release_time + 0.01, timestep=1e-4), ts)[1]
+    assert np.all(np.linalg.norm(coarse - fine, axis=1) > 5e-4)
 
 
 def test_hermite_interpolation_is_exact_for_cubics():

@@ -183,12 +183,14 @@ def _crossing(z0: float, vz: float, az: float, h: float) -> float:
     return crossing(z0, vz, az, h)
 
 
-def ball_states(rollout: Rollout, nominal_times, speed_scale) -> np.ndarray:
+def ball_states(rollout: Rollout, nominal_times, speed_scale, chain=None, trajectory=None) -> np.ndarray:
     """Free-joint states (m, 13) of the held ball at nominal trajectory times (m,) [s], velocities
     scaled by ``speed_scale`` (m,) (1 + s): position, quaternion (of the nearest recorded row),
-    linear velocity, angular velocity (linearly interpolated)."""
+    linear velocity, angular velocity (linearly interpolated). With the chain and the planned
+    trajectory the positions and velocities are the planned site's plus the simulated offset
+    (:func:`simthrow.simulate.release.held_ball_state`)."""
     t = np.asarray(nominal_times, dtype=float)
-    p, v = held_ball_state(rollout, t)
+    p, v = held_ball_state(rollout, t, chain, trajectory)
     bq, bv = rollout.ball_qpos_adr, rollout.ball_dof_adr
     times = rollout.times
     i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)

@@ -39,10 +39,18 @@ ball's ground track is the straight line from the release point along it, ending
 The ball between recorded states
 --------------------------------
 :func:`held_ball_state` gives the held ball's centre at any instant of a rollout by cubic Hermite
-interpolation of the recorded positions and velocities at the step boundaries (1 ms apart). For a
-hand moving at 7 m/s on a ~1 m radius (snap ~ 3e3 m/s^4) the position error is below 1e-11 m and
-the velocity error (the Hermite's derivative) below 1e-7 m/s; tests compare it with rollouts that
-release at that instant.
+interpolation of the recorded positions and velocities at the step boundaries. The simulated motion
+is smooth inside a step (the torque is held constant over it), so this reproduces what a rollout
+that releases at that instant (a split step) gives, to 1e-5 m/s (tests: the 6R and the Panda).
+
+That is the motion of an arm whose torque is updated once per step. Within a step it does not
+follow the plan exactly where the plan's acceleration changes fast: the Panda's jerk limits
+(3750-10000 rad/s^3) change the joint acceleration by up to 10 rad/s^2 within a millisecond of the
+release, and a torque held for 1 ms then leaves the hand up to 1.3 mm/s off the planned velocity
+between the steps (a rollout at 0.1 ms agrees with the plan to 0.01 mm/s). Given the chain and the
+planned trajectory, :func:`held_ball_state` instead returns the planned site state at that instant
+plus the simulated offset from it interpolated between the steps: the motion under a controller
+much faster than the timestep.
 """
 
 from __future__ import annotations
@@ -240,9 +248,12 @@ def hermite(times: np.ndarray, pos: np.ndarray, vel: np.ndarray, t) -> tuple:
     return p, dp / h
 
 
-def held_ball_state(rollout, t) -> tuple:
+def held_ball_state(rollout, t, chain=None, trajectory=None) -> tuple:
     """Ball centre position (m, 3) [m] and velocity (m, 3) [m/s] at trajectory times t (m,) [s] of a
-    rollout in which the ball is still held then (rows before ``rollout.release_index``)."""
+    rollout in which the ball is still held then (rows before ``rollout.release_index``); with the
+    ``chain`` and planned ``trajectory``, the planned site state plus the interpolated simulated
+    offset (continuous-time control), else the Hermite of the recorded states (what a rollout
+    released at that instant gives; module docstring)."""
     k = rollout.release_index
     times = rollout.times[:k + 1]
     bq, bv = rollout.ball_qpos_adr, rollout.ball_dof_adr
@@ -250,7 +261,20 @@ def held_ball_state(rollout, t) -> tuple:
     vel = rollout.qvel[:k + 1, bv:bv + 3]
     if np.any(rollout.model.body_ipos[_ball_body(rollout)] != 0):
         raise InputError("held_ball_state needs a ball whose centre of mass is its body origin")
-    return hermite(times, pos, vel, t)
+    if chain is None or trajectory is None:
+        return hermite(times, pos, vel, t)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    if t.size and (t.min() < times[0] - 1e-12 or t.max() > times[-1] + 1e-12):
+        raise InputError(f"release times {t.min():.4f}..{t.max():.4f} s are outside the recorded "
+                         f"{times[0]:.4f}..{times[-1]:.4f} s")
+    q_rows, qd_rows, _ = trajectory.sample(times)
+    p_rows, v_rows = chain.release(q_rows, qd_rows)
+    q_t, qd_t, _ = trajectory.sample(t)
+    p_t, v_t = chain.release(q_t, qd_t)
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    f = ((t - times[i]) / (times[i + 1] - times[i]))[:, None]
+    dp, dv = pos - p_rows, vel - v_rows
+    return (p_t + (1 - f) * dp[i] + f * dp[i + 1], v_t + (1 - f) * dv[i] + f * dv[i + 1])
 
 
 def _ball_body(rollout) -> int:
