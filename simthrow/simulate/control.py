@@ -22,9 +22,11 @@ a position interface does not take one. Gains are per joint, fixed for the throw
 ``Kp_i = I_i w^2`` and ``Kd_i = 2 zeta w I_i``, with I_i the joint's own inertia (the diagonal of the
 mass matrix, armature included, with the ball held) at the start pose, natural frequency w
 (``ServoGains.frequency``) and damping ratio zeta. The default w = 80 rad/s (12.7 Hz) sits in the
-60-100 rad/s band of a stiff industrial joint position loop; for the Panda's joint 1 at its start
-pose it gives Kp of the order of Franka's own joint-impedance stiffness (libfranka's examples set
-3000 N m/rad on joints 1-3 with ``setJointImpedance``); the report prints the gains it used.
+60-100 rad/s band of a stiff industrial joint position loop. For scale: libfranka's example
+programs set a joint impedance of 3000 N m/rad on the Panda's joints 1-3 (``setJointImpedance``),
+which with the shoulder's inertia at the throw's start pose (about 2 kg m^2 with armature) is
+w = 40 rad/s; w = 80 rad/s asks 12000-15000 N m/rad of those joints. Neither vendor publishes the
+gains of its position interface, so w is a setting (``--servo-frequency``), not a vendor number.
 
 The model's own position actuators
 ----------------------------------
