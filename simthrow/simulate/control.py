@@ -244,15 +244,16 @@ class StreamServo:
 
 
 def measured_at_samples(rollout, stream: Stream) -> tuple:
-    """Simulated joint positions and speeds (M, n) at the stream's sample instants (rows of the
-    rollout's grid; the samples fall on it when the stream period is a multiple of the timestep)."""
+    """Simulated joint positions and speeds (M, n) at the stream's sample instants: the rollout's
+    rows where the samples fall on its grid (a stream period that is a multiple of the timestep),
+    else linearly interpolated between the two rows around each sample."""
     t = stream.trajectory_time
-    h = rollout.timestep
-    rows = np.rint((t - rollout.times[0]) / h).astype(int)
-    if np.any(np.abs(rollout.times[np.clip(rows, 0, len(rollout.times) - 1)] - t) > 1e-9):
-        raise InputError(f"the stream period {1 / stream.rate:g} s is not a multiple of the timestep {h:g} s")
-    rows = np.clip(rows, 0, len(rollout.times) - 1)
-    return rollout.q[rows], rollout.qd[rows]
+    times = rollout.times
+    i = np.clip(np.searchsorted(times, t + 1e-9, side="right") - 1, 0, len(times) - 2)
+    f = np.clip((t - times[i]) / (times[i + 1] - times[i]), 0.0, 1.0)[:, None]
+    f = np.where(f < 1e-9, 0.0, f)
+    q, qd = rollout.q, rollout.qd
+    return (1 - f) * q[i] + f * q[i + 1], (1 - f) * qd[i] + f * qd[i + 1]
 
 
 @dataclass(frozen=True, eq=False)
