@@ -123,3 +123,24 @@ def test_cli_refuses_a_bad_plot_path_before_simulating(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "unknown extension" in err and len(err.strip().splitlines()) == 1
     assert not list(tmp_path.iterdir())
+
+
+def test_in_air_the_ball_only_flights_match_the_drag_model_and_a_full_rollout(arms):
+    from simthrow.flight import Air, DragFlight
+    from simthrow.flight.balls import BALLS
+    from simthrow.pipeline import ThrowConfig, plan
+    from simthrow.pipeline.throw import scene_for
+
+    arm = arms["rrr"]
+    tennis = BALLS["tennis"]
+    config = ThrowConfig(ball=tennis, flight=DragFlight(tennis, Air()))
+    scene = scene_for(arm, config)
+    planned = plan(arm, config, scene=scene)
+    traj = planned.trajectory
+    kw = dict(jitter=1e-3, trials=6, seed=5, flight_model=config.flight, rollout_kwargs={"scene": scene})
+    mj = robustness(arm, traj, planned.solution.landing, flight="mujoco", jobs=1, backend="sequential", **kw)
+    model = robustness(arm, traj, planned.solution.landing, flight="model", **kw)
+    np.testing.assert_allclose(mj.landings, model.landings, rtol=0, atol=1e-5)
+    assert np.linalg.norm(mj.planned_landing) < 4.2265 - 0.1  # drag shortens the RRR's 4.23 m vacuum throw
+    full = simulate(arm, traj, scene=scene, release_time=traj.release_time + mj.release_errors[0])
+    assert np.linalg.norm(full.landing_point - mj.landings[0]) < 1e-4

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import time
 
-from simthrow.cli.common import add_arm_options, add_limit_options, arm_from_args, fmt_vec, limits_from_args, positive_number
+from simthrow.cli.common import (add_air_options, add_arm_options, add_limit_options, arm_from_args, flight_from_args,
+                                 fmt_vec, limits_from_args, positive_number)
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.cli.robot import non_negative_number
 from simthrow.io import to_json
@@ -22,6 +23,7 @@ def add_parser(sub) -> None:
     add_arm_options(p)
     add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
                       jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_air_options(p)
     p.add_argument("--torque-feasible", action="store_true",
                    help="scale the acceleration and jerk limits down until the planned torques fit the actuators")
     p.add_argument("--release-latency", type=non_negative_number, default=0.0, metavar="S",
@@ -39,7 +41,9 @@ def run(args) -> int:
     out = check_path(args.out)  # fail before planning
     arm = arm_from_args(args)
     t0 = time.perf_counter()
-    planned = plan(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed, torque_feasible=args.torque_feasible))
+    ball, flight = flight_from_args(args)
+    planned = plan(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed, torque_feasible=args.torque_feasible,
+                                    ball=ball, flight=flight))
     solution, trajectory = planned.solution, planned.trajectory
     t1 = time.perf_counter()
     export = export_throw(arm.name, arm.joint_names, trajectory, args.rate, solution.landing, solution.limits,

@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from simthrow.cli.common import (CliError, add_arm_options, add_limit_options, arm_from_args, fmt_vec,
-                                 int_at_least, limits_from_args)
+from simthrow.cli.common import (CliError, add_air_options, add_arm_options, add_limit_options, arm_from_args,
+                                 flight_from_args, fmt_vec, int_at_least, limits_from_args)
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.cli.robot import non_negative_number
 from simthrow.io import to_json
@@ -26,6 +26,7 @@ def add_parser(sub) -> None:
     add_arm_options(p)
     add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
                       jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_air_options(p)
     p.add_argument("--release-jitter", type=non_negative_number, required=True, metavar="S",
                    help="standard deviation of the release-time error [s]")
     p.add_argument("--release-latency", type=non_negative_number, default=0.0, metavar="S",
@@ -49,6 +50,7 @@ def add_parser(sub) -> None:
 
 def run_command(args) -> int:
     from simthrow.pipeline import ThrowConfig, plan
+    from simthrow.pipeline.throw import scene_for
     from simthrow.pipeline.robustness import check_plot_path, robustness, write_plot
     from simthrow.simulate.release import ReleaseTiming
 
@@ -59,13 +61,17 @@ def run_command(args) -> int:
     if args.plot:
         check_plot_path(args.plot)  # fail before any simulation
     arm = arm_from_args(args)
-    planned = plan(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed))
+    ball, flight = flight_from_args(args)
+    config = ThrowConfig(limits=limits_from_args(args), seed=args.seed, ball=ball, flight=flight)
+    scene = scene_for(arm, config)
+    planned = plan(arm, config, scene=scene)
     solution, trajectory = planned.solution, planned.trajectory
     timing = ReleaseTiming(latency=args.release_latency, jitter=args.release_jitter, compensate=args.compensate)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     report = robustness(arm, trajectory, solution.landing, jitter=args.release_jitter, speed_error=args.speed_error,
                         trials=args.trials, seed=args.seed, timing=timing, flight=args.flight, jobs=args.jobs,
-                        backend=args.backend, scheduler=args.scheduler, progress=progress)
+                        backend=args.backend, scheduler=args.scheduler, progress=progress,
+                        flight_model=config.flight, rollout_kwargs={"scene": scene})
     if args.plot:
         write_plot(report, args.plot)
     if args.json:
@@ -81,7 +87,7 @@ def run_command(args) -> int:
         f"  mean offset         {fmt_vec(report.mean_offset)} m",
         f"  std along / across  {report.std_along * cm:.2f} / {report.std_across * cm:.2f} cm "
         f"(linear prediction along {report.predicted_std_along * cm:.2f} cm)",
-        f"  landing shift       {fmt_vec(sens.dd_dt * 1e-3, '{:+.2f}')} m per ms of release-time error",
+        f"  landing shift       {fmt_vec(sens.dd_dt, '{:+.1f}')} mm per ms of release-time error",
         f"  95 % ellipse        semi-axes {report.ellipse_semi_axes[0] * cm:.2f} x {report.ellipse_semi_axes[1] * cm:.2f} cm, "
         f"angle {report.ellipse_angle:+.1f} deg",
         f"  95 % of throws      within {report.p95_miss * cm:.2f} cm of the planned point",

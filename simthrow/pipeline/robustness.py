@@ -16,9 +16,12 @@ checked against rollouts that release at that instant). Each throw then only nee
   acceleration: exact under gravity alone). The released ball touches nothing, so this is the
   whole scene's flight, at a thousandth of its cost.
 - ``flight="model"``: the flight model's landing (:class:`simthrow.flight.base.FlightModel`, the
-  vacuum parabola by default), vectorised over all throws.
+  vacuum parabola by default, or the drag model of the run's ball and air), vectorised over all
+  throws, from the ball's position, velocity and (world-frame) spin.
 
-In vacuum the two agree to 1e-9 m (tests and benchmarks/robustness.py compare them).
+In vacuum the two agree to 1e-13 m, in air (tennis ball, drag) to micrometres (tests and
+benchmarks/robustness.py compare them). In air the ball-only model steps at the scene's own
+timestep and finds the crossing on the Hermite path of the step ends, as the rollout does.
 
 Speed errors
 ------------
@@ -64,6 +67,7 @@ from simthrow.model.arm import Arm
 from simthrow.model.scene import build_scene
 from simthrow.simulate.release import (ReleaseSensitivity, ReleaseTiming, ball_flight_model,
                                        held_ball_state, landings_from, trajectory_sensitivity)
+from simthrow.simulate.crossing import hermite_crossing
 from simthrow.simulate.rollout import Rollout, simulate
 
 FLIGHTS = ("mujoco", "model")
@@ -142,6 +146,7 @@ def _fly_batch(model: mujoco.MjModel, states: np.ndarray, max_flight: float) -> 
         data.qvel[:] = s[7:13]
         mujoco.mj_getState(model, data, init[i], spec)
     traj, _ = mj_rollout.rollout(model, data, init, nstep=nstep)
+    in_air = model.opt.density > 0 or model.opt.viscosity > 0
     # full-physics state: time, qpos (7), qvel (6), ...
     z = np.concatenate([init[:, None, 3], traj[:, :, 3]], axis=1)  # (m, nstep + 1)
     out = np.full((len(states), 2), np.nan)
@@ -152,7 +157,10 @@ def _fly_batch(model: mujoco.MjModel, states: np.ndarray, max_flight: float) -> 
             continue
         k = int(down[0])
         s0 = init[i] if k == 0 else traj[i, k - 1]
-        p0, v0, v1 = s0[1:4], s0[8:11], traj[i, k, 8:11]
+        p0, v0, p1, v1 = s0[1:4], s0[8:11], traj[i, k, 1:4], traj[i, k, 8:11]
+        if in_air:  # as the rollout does: the Hermite path between the step ends
+            out[i] = hermite_crossing(p0, v0, p1, v1, h)[1]
+            continue
         acc = (v1 - v0) / h  # average acceleration over the step (exactly g in vacuum)
         tc = _crossing(p0[2], v0[2], acc[2], h)
         out[i] = p0[:2] + v0[:2] * tc + 0.5 * acc[:2] * tc * tc
@@ -170,11 +178,20 @@ def _fly_one(model: mujoco.MjModel, state: np.ndarray, done: int, max_flight: fl
         p0, v0 = data.qpos[:3].copy(), data.qvel[:3].copy()
         mujoco.mj_step(model, data)
         if z > 0.0 >= float(data.qpos[2]):
+            if model.opt.density > 0 or model.opt.viscosity > 0:
+                return hermite_crossing(p0, v0, data.qpos[:3], data.qvel[:3], h)[1]
             acc = (data.qvel[:3] - v0) / h
             tc = _crossing(p0[2], v0[2], acc[2], h)
             return p0[:2] + v0[:2] * tc + 0.5 * acc[:2] * tc * tc
         z = float(data.qpos[2])
     return np.full(2, np.nan)
+
+
+def _quat_rotate(quat, w) -> np.ndarray:
+    """A ball-frame vector (the free joint's angular velocity) in the world frame."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=float))
+    return rot.reshape(3, 3) @ np.asarray(w, dtype=float)
 
 
 def _crossing(z0: float, vz: float, az: float, h: float) -> float:
@@ -237,7 +254,8 @@ def robustness(arm: Arm, trajectory, planned_landing, *, jitter: float, speed_er
     rollout = simulate(arm, trajectory, release_time=float(nominal.max()) + 2 * h, settle=settle, **kwargs)
     states = ball_states(rollout, nominal, 1.0 + s)
     if flight == "model":
-        landings = landings_from(flight_model, states[:, :3], states[:, 7:10])
+        spin = np.array([_quat_rotate(q, w) for q, w in zip(states[:, 3:7], states[:, 10:13])])
+        landings = np.asarray(flight_model.landing(states[:, :3], states[:, 7:10], spin).point)
     else:
         ball_model = ball_flight_model(rollout.model, kwargs["scene"].ball.body_id)
         jobs = jobs or default_jobs()
