@@ -303,9 +303,11 @@ def release_spins(arm: Arm, rollout: Rollout) -> tuple:
     rotated from the ball frame) and of the hand (sum_k qdot_k a_k of the simulated joint state)."""
     k = rollout.release_index
     bq, bv = rollout.ball_qpos_adr, rollout.ball_dof_adr
+    qpos = rollout.qpos[k, bq:bq + 7] if rollout.release_ball_qpos is None else rollout.release_ball_qpos
+    qvel = rollout.qvel[k, bv:bv + 6] if rollout.release_ball_qvel is None else rollout.release_ball_qvel
     rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, rollout.qpos[k, bq + 3:bq + 7])
-    ball = rot.reshape(3, 3) @ rollout.qvel[k, bv + 3:bv + 6]
+    mujoco.mju_quat2Mat(rot, qpos[3:7])
+    ball = rot.reshape(3, 3) @ qvel[3:6]
     st = arm.chain.state(rollout.release_q, rollout.release_qd)
     hand = np.einsum("k,kc->c", rollout.release_qd, st.axes[0])
     return ball, hand

@@ -127,7 +127,9 @@ class Rollout:
     ranges); q_ref, qd_ref (T, n): the planned joint positions [rad] and speeds [rad/s] at those times.
 
     Release: ``release_time`` [s] and ``release_index``, the row at the start of the step in which
-    the weld lets go (at that row itself unless the release splits that step); the ball centre's position [m] and velocity
+    the weld lets go (at that row itself unless the release splits that step); the chain's joint
+    state (``release_joint_q``, ``release_joint_qd``) and the ball's free-joint state
+    (``release_ball_qpos`` (7,), ``release_ball_qvel`` (6,)) at that instant; the ball centre's position [m] and velocity
     [m/s] there (``ball_release_*``), the site's (``site_release_*``, from the simulated joint state).
     Landing: ``landing_time`` [s] (trajectory time), ``landing_point`` (2,) [m] on z = 0,
     ``landing_index``: the row at the start of the step in which the ball lands.
@@ -158,6 +160,8 @@ class Rollout:
     ball_dof_adr: int = field(repr=False)
     release_joint_q: np.ndarray | None = field(default=None, repr=False)
     release_joint_qd: np.ndarray | None = field(default=None, repr=False)
+    release_ball_qpos: np.ndarray | None = field(default=None, repr=False)
+    release_ball_qvel: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def q(self) -> np.ndarray:
@@ -349,7 +353,8 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None 
         ball_release = _ball_centre_state(ball, data.qpos[bq:bq + 7], data.qvel[bv:bv + 6])
         p, v = chain.release(data.qpos[qadr], data.qvel[vadr])
         site_release = (p[0], v[0])
-        joint_release = (data.qpos[qadr].copy(), data.qvel[vadr].copy())
+        joint_release = (data.qpos[qadr].copy(), data.qvel[vadr].copy(), data.qpos[bq:bq + 7].copy(),
+                         data.qvel[bv:bv + 6].copy())
         z_prev = ball_release[0][2]
         t_release = t
 
@@ -441,7 +446,8 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None 
         site_release_position=np.array(site_release[0]), site_release_velocity=np.array(site_release[1]),
         landing_index=int(landing[0]), landing_time=float(landing[1]), landing_point=np.array(landing[2]),
         joint_names=arm.joint_names, qpos_adr=qadr.copy(), dof_adr=vadr.copy(), ball_qpos_adr=bq,
-        ball_dof_adr=bv, release_joint_q=joint_release[0], release_joint_qd=joint_release[1])
+        ball_dof_adr=bv, release_joint_q=joint_release[0], release_joint_qd=joint_release[1],
+        release_ball_qpos=joint_release[2], release_ball_qvel=joint_release[3])
 
 
 def _check_grip_residual(data, ball: BallScene) -> None:
