@@ -40,7 +40,6 @@ def throws(arms):
 
 def test_servo_gains_follow_each_joints_own_inertia(throws):
     arm, sol, traj = throws["6r"]
-    r = simulate(arm, traj, controller=PositionControl(rate=1000, gains=ServoGains(80.0, 1.0)))
     from simthrow.model.scene import build_scene
     from simthrow.simulate.control import StreamServo
 

@@ -66,7 +66,7 @@ from simthrow.io import atomic_write, jsonable
 from simthrow.model.arm import Arm
 from simthrow.model.scene import build_scene
 from simthrow.simulate.release import (ReleaseSensitivity, ReleaseTiming, ball_flight_model,
-                                       held_ball_state, landings_from, trajectory_sensitivity)
+                                       held_ball_state, trajectory_sensitivity)
 from simthrow.simulate.crossing import hermite_crossing
 from simthrow.simulate.rollout import Rollout, simulate
 

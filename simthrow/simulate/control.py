@@ -232,7 +232,7 @@ class StreamServo:
         """(ctrl of the chain actuators, joint torque [N m] they apply) at time t and state (q, qd)."""
         q_c, qd_c = self.setpoint(t)
         if self.own:
-            ctrl = q_c / self.gear
+            ctrl = q_c * self.gear  # the actuator length is gear * q
             tau = self.kp * (q_c - q) - self.kd * qd
             return ctrl, np.clip(tau, -self.torque_limit, self.torque_limit)
         v_ref = qd_c if self.control.velocity_feedforward else 0.0
