@@ -181,3 +181,21 @@ def test_learned_stream_through_validate_lands_within_centimetres(capsys):
     assert learning[-1] < 0.2 * learning[0] and out["landing_error"] == pytest.approx(learning[-1], abs=1e-12)
     assert main(["validate", "--arm", "rr", "--rate", "500"]) == 2  # --rate goes with --controller position
     assert "go with --controller position" in capsys.readouterr().err
+
+
+def test_validate_model_file_with_position_servos_from_the_command_line(tmp_path, capsys):
+    import json
+
+    from simthrow.cli import main
+
+    arm = menagerie_like_ur5e()
+    path = tmp_path / "ur5e_servos.xml"
+    path.write_text(arm.spec.to_xml())
+    common = ["validate", "--model", str(path), "--site", "attachment_site", "--velocity", "0.5", "--accel", "2",
+              "--json", "--tolerance", "200"]
+    assert main(common) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert "swapped for motors" in out["notes"][0] and out["controller"] == {"name": "computed-torque"}
+    assert main(common + ["--controller", "position", "--rate", "500"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["controller"]["name"] == "position" and "notes" not in out
