@@ -75,3 +75,11 @@ def test_cli_reports_the_issue_keys(exported, capsys):
     assert {"planned_landing", "simulated", "landing_error"} <= set(out)
     assert len(out["simulated"]["landing"]) == 2 and out["landing_error"] < 1e-4
     assert main(["replay", str(path.with_suffix(".txt"))]) == 2
+
+
+def test_replay_renders_the_throw_it_simulated(exported, tmp_path, capsys):
+    path = _file(exported, "6r", 500)
+    video = tmp_path / "replay.mp4"
+    assert main(["replay", str(path), "--video", str(video), "--size", "160x120", "--fps", "10", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert video.stat().st_size > 1000 and out["video"]["frames"] > 5
