@@ -41,7 +41,7 @@ The ball between recorded states
 :func:`held_ball_state` gives the held ball's centre at any instant of a rollout by cubic Hermite
 interpolation of the recorded positions and velocities at the step boundaries. The simulated motion
 is smooth inside a step (the torque is held constant over it), so this reproduces what a rollout
-that releases at that instant (a split step) gives, to 1e-5 m/s (tests: the 6R and the Panda).
+that releases at that instant (a split step) gives, to 2e-5 m/s (tests: the 6R and the Panda).
 
 That is the motion of an arm whose torque is updated once per step. Within a step it does not
 follow the plan exactly where the plan's acceleration changes fast: the Panda's jerk limits
