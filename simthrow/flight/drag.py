@@ -494,9 +494,8 @@ def mujoco_fluid(ball: Ball, air: Air = SEA_LEVEL, magnus: bool = False) -> dict
     and kutta = 0 (they vanish for a sphere anyway), angular = the ball's angular-drag coefficient,
     magnus = C_M (0 without spin lift) + 1/2: the 1/2 cancels MuJoCo's added-mass lift
     ``-1/2 rho V (w x v)`` on a spinning sphere (module docstring). Only the ball gets these; the
-    arm's links are left without fluid forces (fluidshape "none" and, where density > 0, the
-    inertia-box model would apply: the scene builder must give them ``fluidshape="none"`` and either
-    accept the box model or exclude them; see docs/air.md).
+    scene keeps the arm's links out of the air (:class:`simthrow.model.scene.Fluid` with arm False,
+    see docs/air.md).
     """
     cm = ball.magnus_coefficient if magnus else 0.0
     return {"density": air.density, "viscosity": air.viscosity, "fluidshape": "ellipsoid",
