@@ -103,3 +103,32 @@ def test_bad_ball_and_air_options_are_one_line_and_exit_code_2(capsys, argv, mes
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert VACUUM.name == "vacuum"
+
+
+def test_held_ball_fluid_force_is_mujocos(tennis_6r):
+    """The feedforward's model of the held ball's air force against MuJoCo's own passive force on the
+    free ball, spinning (world frame at the identity orientation)."""
+    import mujoco
+
+    from simthrow.model.scene import find_ball
+    from simthrow.simulate.dynamics import _held_ball_fluid
+
+    m = tennis_6r.rollout.model
+    arm = Arm.builtin("6r")
+    ball = find_ball(m, arm.chain)
+    fluid = _held_ball_fluid(m, ball)
+    d = mujoco.MjData(m)
+    d.eq_active[:] = 0
+    v, w = np.array([4.0, -1.0, 5.0]), np.array([-7.0, 3.0, 20.0])
+    d.qpos[ball.qpos_adr + 3:ball.qpos_adr + 7] = [1, 0, 0, 0]
+    d.qvel[ball.dof_adr:ball.dof_adr + 3] = v
+    d.qvel[ball.dof_adr + 3:ball.dof_adr + 6] = w
+    mujoco.mj_forward(m, d)
+    force, torque = fluid(v, w)
+    np.testing.assert_allclose(d.qfrc_passive[ball.dof_adr:ball.dof_adr + 3], force, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(d.qfrc_passive[ball.dof_adr + 3:ball.dof_adr + 6], torque, rtol=1e-10, atol=1e-15)
+
+
+def test_held_ball_drag_is_in_the_feedforward(tennis_6r):
+    """With the held ball's air force in the inverse dynamics the arm tracks as well as in vacuum."""
+    assert np.linalg.norm(tennis_6r.decomposition.tracking_shift) < 0.05e-3

@@ -67,6 +67,12 @@ class InverseDynamics:
     The held case uses a copy of the model whose holder link carries the ball's mass and inertia
     (lumped into one rigid body), so one ``mj_inverse`` gives the whole rigid-grip dynamics. Both
     copies have the weld switched off: the ball's own free joint then decouples from the arm.
+
+    In a scene with air (``<option density viscosity>``) the held ball's own fluid force and torque
+    (MuJoCo's ellipsoid model for its sphere geom, :func:`_held_ball_fluid`, at the holder's velocity)
+    are added to the held case through the Jacobian of the ball centre on the holder: the decoupled
+    ball would otherwise drop them, and the feedback alone leaves a 6R throwing a tennis ball
+    1.1e-4 rad behind at the release (0.36 mm on the landing).
     """
 
     def __init__(self, scene: ThrowScene):
@@ -80,6 +86,10 @@ class InverseDynamics:
         self.vadr = scene.chain.dof_adr
         self.block = np.ix_(self.vadr, self.vadr)
         self.mass = np.zeros((model.nv, model.nv))
+        self._fluid = _held_ball_fluid(model, scene.ball)
+        self._holder = scene.ball.holder_id
+        self._site = scene.chain.site_id
+        self._jac = (np.zeros((3, model.nv)), np.zeros((3, model.nv)))
 
     @classmethod
     def for_arm(cls, arm: Arm) -> "InverseDynamics":
@@ -94,6 +104,11 @@ class InverseDynamics:
         d.qvel[self.vadr] = qd
         d.qacc[self.vadr] = qdd
         mujoco.mj_inverse(m, d)
+        if held and self._fluid is not None:
+            jacp, jacr = self._jac
+            mujoco.mj_jac(m, d, jacp, jacr, d.site_xpos[self._site], self._holder)
+            force, torque = self._fluid(jacp @ d.qvel, jacr @ d.qvel)
+            d.qfrc_inverse[:] -= jacp.T @ force + jacr.T @ torque
         return m, d
 
     def __call__(self, q, qd, qdd, held: bool):
@@ -110,6 +125,38 @@ class InverseDynamics:
         for i in range(q.shape[0]):
             out[i] = self._inverse(q[i], qd[i], qdd[i], bool(holding[i]))[1].qfrc_inverse[self.vadr]
         return out
+
+
+def _held_ball_fluid(model: mujoco.MjModel, ball: BallScene):
+    """MuJoCo's fluid force and torque on the ball as a function of its velocity v (3,) [m/s] and
+    angular velocity w (3,) [rad/s] in the world frame, or None when the scene has no air or the ball
+    is not one sphere geom on the ellipsoid model. For a sphere of radius r (engine_passive.c,
+    mj_viscousForces and mj_addedMassForces; slender and Kutta terms vanish):
+
+        F = -(6 pi mu r + blunt rho pi r^2 |v|) v + magnus rho V (w x v) + rho m_v (v x w)
+        T = -(8 pi mu r^3 + angular rho 8/15 pi r^5 |w|) w
+    """
+    rho, mu = float(model.opt.density), float(model.opt.viscosity)
+    if (rho <= 0 and mu <= 0) or len(ball.geom_ids) != 1:
+        return None
+    g = ball.geom_ids[0]
+    coef = model.geom_fluid[g]
+    if coef[0] == 0.0 or model.geom_type[g] != mujoco.mjtGeom.mjGEOM_SPHERE:
+        return None
+    r = float(model.geom_size[g, 0])
+    scale, blunt, angular, magnus, m_v = (float(coef[i]) for i in (0, 1, 3, 5, 6))
+    volume = 4.0 / 3.0 * np.pi * r ** 3
+    lin = 6.0 * np.pi * mu * r
+    quad = blunt * rho * np.pi * r * r
+    rot = 8.0 * np.pi * mu * r ** 3
+    rot_quad = angular * rho * 8.0 / 15.0 * np.pi * r ** 5
+
+    def fluid(v, w):
+        force = -(lin + quad * np.linalg.norm(v)) * v + (magnus * rho * volume - rho * m_v) * np.cross(w, v)
+        torque = -(rot + rot_quad * np.linalg.norm(w)) * w
+        return scale * force, scale * torque
+
+    return fluid
 
 
 def _lumped_model(model: mujoco.MjModel, ball: BallScene) -> mujoco.MjModel:
