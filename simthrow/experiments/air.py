@@ -105,7 +105,7 @@ def markdown(rows: list) -> str:
             "simulated [mm] |\n|---|---|---|---|---|---|---|---|\n")
     lines = [f"| {r['arm']} | {r['ball']} | {r['vacuum']:.4f} | {r['vacuum_in_air_predicted']:.4f} / "
              f"{r['vacuum_in_air_simulated']:.4f} | {r['air_predicted']:.4f} / {r['air_simulated']:.4f} | "
-             f"{r['gain'] * 1e3:.2f} | {r['air_landing_error'] * 1e3:.3f} | {r['spin_predicted'] * 1e3:+.2f} / "
+             f"{r['gain'] * 1e3:.2f} | {r['air_landing_error'] * 1e3:.4f} | {r['spin_predicted'] * 1e3:+.2f} / "
              f"{r['spin_simulated'] * 1e3:+.2f} |" for r in rows]
     return head + "\n".join(lines) + "\n"
 
