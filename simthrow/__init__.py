@@ -20,7 +20,8 @@ __version__ = "0.1.0"
 
 from simthrow.errors import (InfeasibleError, InputError, LimitError, ModelError, RenderError,  # noqa: E402
                              SimthrowError, SimulationError)
-from simthrow.flight import VACUUM, FlightModel, VacuumFlight  # noqa: E402
+from simthrow.flight import (BALLS, SEA_LEVEL, VACUUM, Air, Ball, DragFlight, FlightModel, VacuumFlight,  # noqa: E402
+                             ball_named)
 from simthrow.model.arm import Arm  # noqa: E402
 from simthrow.model.limits import LimitOverrides, Limits, displacement, resolve_limits  # noqa: E402
 from simthrow.optimize.problems import Objective, ProblemKind, ThrowProblem  # noqa: E402
@@ -32,7 +33,7 @@ from simthrow.simulate.rollout import Gains, Rollout, simulate  # noqa: E402
 from simthrow.trajectory.throw import ThrowTrajectory, plan_throw  # noqa: E402
 
 __all__ = [
-    "Arm", "FlightModel", "Gains", "InfeasibleError", "InputError", "LimitError", "LimitOverrides", "Limits",
+    "Air", "Arm", "BALLS", "Ball", "DragFlight", "FlightModel", "SEA_LEVEL", "ball_named", "Gains", "InfeasibleError", "InputError", "LimitError", "LimitOverrides", "Limits",
     "ModelError", "Objective", "ProblemKind", "RenderError", "Rollout", "SimthrowError", "SimulationError",
     "ThrowConfig", "ThrowPlan", "ThrowProblem", "ThrowSolution", "ThrowTrajectory", "VACUUM", "VacuumFlight",
     "ValidationReport", "Verdict", "VideoOptions", "__version__", "displacement", "optimize", "plan",
