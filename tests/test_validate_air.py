@@ -132,3 +132,21 @@ def test_held_ball_fluid_force_is_mujocos(tennis_6r):
 def test_held_ball_drag_is_in_the_feedforward(tennis_6r):
     """With the held ball's air force in the inverse dynamics the arm tracks as well as in vacuum."""
     assert np.linalg.norm(tennis_6r.decomposition.tracking_shift) < 0.05e-3
+
+
+def test_hermite_crossing_is_exact_on_a_cubic_path():
+    """The step's path is the cubic Hermite interpolant of its ends: exact for any cubic."""
+    from simthrow.simulate.crossing import hermite_crossing
+
+    h = 0.01
+    c = np.array([[0.3, 2.0, -1.0, 40.0], [-0.1, 1.5, 3.0, -20.0], [0.004, -0.5, -4.9, 30.0]])  # per axis
+
+    def pos(t):
+        return c[:, 0] + c[:, 1] * t + c[:, 2] * t ** 2 + c[:, 3] * t ** 3
+
+    def vel(t):
+        return c[:, 1] + 2 * c[:, 2] * t + 3 * c[:, 3] * t ** 2
+
+    s, xy = hermite_crossing(pos(0), vel(0), pos(h), vel(h), h)
+    assert 0 < s < h and abs(pos(s)[2]) < 1e-15
+    np.testing.assert_allclose(xy, pos(s)[:2], atol=1e-15)
