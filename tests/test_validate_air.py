@@ -150,3 +150,15 @@ def test_hermite_crossing_is_exact_on_a_cubic_path():
     s, xy = hermite_crossing(pos(0), vel(0), pos(h), vel(h), h)
     assert 0 < s < h and abs(pos(s)[2]) < 1e-15
     np.testing.assert_allclose(xy, pos(s)[:2], atol=1e-15)
+
+
+def test_halving_the_timestep_converges(tennis_6r):
+    """RK4 at 1 ms and 0.5 ms: the flight part does not move, the landing error shrinks."""
+    from simthrow.pipeline import plan
+
+    arm = Arm.builtin("6r")
+    cfg = ThrowConfig(flight=DragFlight(ball_named("tennis")))
+    fine = run(arm, cfg.with_(timestep=5e-4), planned=plan(arm, cfg, solution=tennis_6r.planned))
+    assert fine.landing_error < tennis_6r.landing_error
+    np.testing.assert_allclose(np.linalg.norm(fine.decomposition.flight_shift),
+                               np.linalg.norm(tennis_6r.decomposition.flight_shift), atol=1e-9)
