@@ -162,3 +162,11 @@ def test_halving_the_timestep_converges(tennis_6r):
     assert fine.landing_error < tennis_6r.landing_error
     np.testing.assert_allclose(np.linalg.norm(fine.decomposition.flight_shift),
                                np.linalg.norm(tennis_6r.decomposition.flight_shift), atol=1e-9)
+
+
+def test_ball_leaves_the_grip_with_the_hands_angular_velocity(tennis_6r):
+    from simthrow.pipeline.throw import release_spins
+
+    ball, hand = release_spins(Arm.builtin("6r"), tennis_6r.rollout)
+    assert np.linalg.norm(hand) > 5.0
+    np.testing.assert_allclose(ball, hand, atol=1e-3 * np.linalg.norm(hand))
