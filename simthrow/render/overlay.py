@@ -3,6 +3,7 @@ DejaVu Sans Mono font that matplotlib ships (MuJoCo's renderer draws no text).""
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -27,15 +28,24 @@ def summary_lines(arm: str | None = None, planned_landing=None, simulated_landin
     return lines
 
 
+def font_path() -> Path | None:
+    """DejaVu Sans Mono in matplotlib's data folder, found without importing matplotlib (which
+    would cost a render worker about half a second), or None."""
+    spec = importlib.util.find_spec("matplotlib")
+    for folder in (spec.submodule_search_locations or []) if spec is not None else []:
+        path = Path(folder) / "mpl-data" / "fonts" / "ttf" / "DejaVuSansMono.ttf"
+        if path.is_file():
+            return path
+    return None
+
+
 def _font(size: int):
     """DejaVu Sans Mono from matplotlib's data (matplotlib is a dependency, Pillow one of its own),
     else Pillow's built-in font."""
     from PIL import ImageFont
 
     try:
-        import matplotlib
-
-        return ImageFont.truetype(str(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSansMono.ttf"), size)
+        return ImageFont.truetype(str(font_path()), size)
     except Exception:
         try:
             return ImageFont.load_default(size=size)

@@ -32,6 +32,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -40,10 +41,19 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from simthrow.render.camera import CameraView, fit_camera
 from simthrow.errors import RenderError, SimthrowError
-from simthrow.render.overlay import Overlay, summary_lines
 from simthrow.io import jsonable, publish, to_json
+from simthrow.render.camera import CameraView, fit_camera
+from simthrow.render.frames import (
+    PLANNED_RGBA,
+    SIMULATED_RGBA,
+    TRAIL_RGBA,
+    FrameSet,
+    FrameSource,
+    default_workers,
+    trail_segments,
+)
+from simthrow.render.overlay import Overlay, summary_lines
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 """Video file types render_throw writes: H.264 MP4, or an animated GIF."""
@@ -59,10 +69,6 @@ MAX_SLOWMO = 1000.0
 """Largest slow-motion factor (a 1 s throw becomes a 17 min video)."""
 MAX_FRAMES = 100_000
 """Most frames one video may have (about an hour at 30 frame/s): refused before any rendering."""
-
-PLANNED_RGBA = (0.15, 0.45, 1.0, 1.0)
-SIMULATED_RGBA = (1.0, 0.8, 0.05, 1.0)
-TRAIL_RGBA = (0.95, 0.95, 0.95, 0.8)
 
 HEADLIGHT_AMBIENT = 0.35
 HEADLIGHT_DIFFUSE = 0.55
@@ -87,7 +93,8 @@ class RenderInfo:
     path: the video file; frames: frame count; fps [1/s]; width, height [pixels]; duration: video
     length [s] (frames / fps); sim_start, sim_end: simulated time span shown [s]; slowmo: video time
     per simulated time; tail: hold after the last sample [s of video]; camera: the free camera used,
-    or the model camera's name; render_seconds: wall time of rendering and encoding [s].
+    or the model camera's name; render_seconds: wall time of rendering and encoding [s]; workers:
+    rendering processes (1: rendered in the calling process).
     """
 
     path: Path
@@ -102,6 +109,7 @@ class RenderInfo:
     tail: float
     camera: CameraView | str
     render_seconds: float
+    workers: int = 1
 
     @property
     def render_fps(self) -> float:
@@ -178,6 +186,16 @@ def check_camera(model: mujoco.MjModel, name: str) -> None:
                           "(or leave it unset for the automatic camera)")
 
 
+def check_workers(workers) -> int:
+    """The number of rendering processes: ``workers`` if it is a positive integer, one per CPU if
+    None; RenderError otherwise."""
+    if workers is None:
+        return default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise RenderError(f"render workers must be a positive integer, got {workers!r}")
+    return int(workers)
+
+
 _FFMPEG: str | None = None
 
 
@@ -241,49 +259,6 @@ def sample_qpos(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, t: f
 
 
 # --------------------------------------------------------------------------------------------------
-# Scene decorations
-
-
-def _add_geom(scene: mujoco.MjvScene, gtype, size, pos, rgba, mat=None, connector=None) -> None:
-    if scene.ngeom >= scene.maxgeom:
-        return
-    geom = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(geom, gtype, np.asarray(size, float), np.asarray(pos, float),
-                        np.eye(3).ravel() if mat is None else np.asarray(mat, float).ravel(),
-                        np.asarray(rgba, np.float32))
-    if connector is not None:
-        mujoco.mjv_connector(geom, gtype, connector[0], np.asarray(connector[1], float),
-                             np.asarray(connector[2], float))
-    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-    scene.ngeom += 1
-
-
-def _add_trail(scene, points: np.ndarray, radius: float) -> None:
-    for a, b in zip(points[:-1], points[1:]):
-        if np.linalg.norm(b - a) > 1e-9:
-            _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), TRAIL_RGBA,
-                      connector=(radius, a, b))
-
-
-def _add_marker(scene, xy, scale: float, planned: bool) -> None:
-    x, y = float(xy[0]), float(xy[1])
-    if planned:  # blue cross on the plane and a tall thin pin
-        rgba, arm, pin, pin_r = PLANNED_RGBA, 1.4 * scale, 3.0 * scale, 0.06 * scale
-        for angle in (math.pi / 4, -math.pi / 4):
-            c, s = math.cos(angle), math.sin(angle)
-            mat = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-            _add_geom(scene, mujoco.mjtGeom.mjGEOM_BOX, (arm, 0.12 * scale, 0.004 * scale),
-                      (x, y, 0.012 * scale), rgba, mat=mat)
-    else:  # yellow disc on the plane and a short thick pin
-        rgba, pin, pin_r = SIMULATED_RGBA, 2.0 * scale, 0.12 * scale
-        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, (scale, 0.004 * scale, 0.0),
-                  (x, y, 0.006 * scale), rgba)
-    _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), rgba,
-              connector=(pin_r, (x, y, 0.0), (x, y, pin)))
-    _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (2.5 * pin_r,) * 3, (x, y, pin), rgba)
-
-
-# --------------------------------------------------------------------------------------------------
 # Rendering
 
 
@@ -322,7 +297,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                  ball_body: str = "ball", release_time: float | None = None,
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
                  fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
-                 slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5) -> RenderInfo:
+                 slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5,
+                 workers: int | None = None, progress: bool = False) -> RenderInfo:
     """Render a rollout to a video file and return what was written.
 
     model: the model simulated; times: (T,) [s], strictly increasing; qpos: (T, nq) full model qpos
@@ -331,7 +307,12 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     on z = 0, drawn as markers; overlay: text lines at the top left (None: :func:`summary_lines` of
     the landing points; [] for none); fps: video frame rate [1/s]; width, height [pixels]; slowmo:
     video seconds per simulated second (1 = real time, 4 = four times slower); camera: a model
-    camera's name, or None for the automatic free camera; tail: hold of the final state [s of video].
+    camera's name, or None for the automatic free camera; tail: hold of the final state [s of video];
+    workers: rendering processes (None: one per CPU; 1 renders in this process, without starting
+    any); progress: a tqdm bar on stderr while the frames are rendered.
+
+    With several workers the frames are rendered in parallel and streamed to the encoder in order
+    (:mod:`simthrow.render.frames`); the pixels are the same as with ``workers=1``.
 
     The file is written to a temporary file in the same folder and renamed into place, so an
     interrupted render never leaves a half-written video at ``path``. The model is not modified
@@ -347,15 +328,64 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
         check_camera(model, camera)
     if release_time is not None and not math.isfinite(release_time):
         raise RenderError(f"release_time must be finite, got {release_time!r}")
+    workers = check_workers(workers)
 
     model = copy.deepcopy(model)
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
     model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT
     model.vis.headlight.diffuse[:] = HEADLIGHT_DIFFUSE
-    data = mujoco.MjData(model)
-
     start = time.perf_counter()
+    n_frames = frame_count(float(times[-1] - times[0]), fps, slowmo, tail)
+    tmp = None
+    bar = None
+    try:
+        # Workers start now and load the model while this process prepares the frames.
+        with FrameSource(model, width, height, min(workers, n_frames)) as source:
+            frames, camera_used = _frame_set(model, times, qpos, ball, release_time=release_time,
+                                             planned=planned, simulated=simulated, overlay=overlay, fps=fps,
+                                             width=width, height=height, slowmo=slowmo, tail=tail, camera=camera)
+            writer_path = _temp_video_path(path)
+            tmp = writer_path
+            import mediapy
+
+            codec = "gif" if path.suffix.lower() == ".gif" else "h264"
+            if progress:
+                from tqdm.auto import tqdm
+
+                bar = tqdm(total=frames.frames, desc=f"render {path.name}", unit="frame", file=sys.stderr)
+            with mediapy.VideoWriter(writer_path, (height, width), fps=fps, codec=codec) as writer:
+                for frame in source.frames(frames):
+                    writer.add_image(frame)
+                    if bar is not None:
+                        bar.update()
+        publish(writer_path, path)
+        tmp = None
+    except SimthrowError:
+        raise
+    except Exception as exc:
+        text = " ".join(str(exc).split())
+        if "OpenGL platform library has not been loaded" in text:
+            text = ("MuJoCo has no off-screen OpenGL context, probably because mujoco was imported before "
+                    "MUJOCO_GL was set: set MUJOCO_GL=egl in the environment, or import simthrow before mujoco")
+        raise RenderError(f"rendering {path.name!r} failed: {text}") from exc
+    finally:
+        if bar is not None:
+            bar.close()
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+    elapsed = time.perf_counter() - start
+    return RenderInfo(path=path, frames=frames.frames, fps=float(fps), width=int(width), height=int(height),
+                      duration=frames.frames / fps, sim_start=float(times[0]), sim_end=float(times[-1]),
+                      slowmo=float(slowmo), tail=float(tail), camera=camera_used, render_seconds=elapsed,
+                      workers=source.workers)
+
+
+def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulated, overlay, fps, width,
+               height, slowmo, tail, camera) -> tuple[FrameSet, CameraView | str]:
+    """(the frames to draw, the camera used): frame times and qpos, the ball's path, the fitted
+    camera (which sets ``model.vis.map.zfar``), the decorations and the text of every frame."""
+    data = mujoco.MjData(model)
     t_frames = frame_times(float(times[0]), float(times[-1]), fps, slowmo, tail)
     q_frames = np.array([sample_qpos(model, times, qpos, t) for t in t_frames])
 
@@ -390,13 +420,11 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
         points += [np.array([[*xy, 0.0]]) for xy in (planned, simulated) if xy is not None]
         view = fit_camera(np.concatenate(points), direction, fovy=float(model.vis.global_.fovy),
                           aspect=width / height, top=text.top_fraction, bottom=text.bottom_fraction)
-        cam = view.to_mjv()
         depth = view.distance + float(np.max(np.abs(np.concatenate(points) - view.lookat)))
         model.vis.map.zfar = max(float(model.vis.map.zfar), 4.0 * depth / max(float(model.stat.extent), 1e-6))
         view_height = 2.0 * view.distance * math.tan(math.radians(model.vis.global_.fovy) / 2.0)
         camera_used: CameraView | str = view
     else:
-        cam = camera
         camera_used = camera
         span = np.ptp(np.concatenate([ball_xyz, np.zeros((1, 3))]), axis=0).max()
         view_height = max(1.2 * span, 1.0)
@@ -411,52 +439,18 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
 
     trail_start = int(np.searchsorted(t_frames, t_release, side="right"))
     stride = max(1, math.ceil((len(t_frames) - trail_start) / MAX_TRAIL_POINTS))
-    tmp = None
-    try:
-        writer_path = _temp_video_path(path)
-        tmp = writer_path
-        import mediapy
-
-        codec = "gif" if path.suffix.lower() == ".gif" else "h264"
-        with mujoco.Renderer(model, height, width) as renderer, \
-                mediapy.VideoWriter(writer_path, (height, width), fps=fps, codec=codec) as writer:
-            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = SHADOWS
-            for k, (t, q) in enumerate(zip(t_frames, q_frames)):
-                data.qpos[:] = q
-                mujoco.mj_kinematics(model, data)
-                mujoco.mj_comPos(model, data)
-                mujoco.mj_camlight(model, data)
-                renderer.update_scene(data, cam)
-                scene = renderer.scene
-                if t >= t_release:
-                    trail = [release_xyz] + [ball_xyz[j] for j in range(trail_start, k, stride)] + [ball_xyz[k]]
-                    _add_trail(scene, np.array(trail), trail_radius)
-                if ball_rgba is not None:
-                    _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (ball_radius,) * 3, ball_xyz[k], ball_rgba)
-                if planned is not None:
-                    _add_marker(scene, planned, marker_scale, planned=True)
-                if simulated is not None:
-                    _add_marker(scene, simulated, marker_scale, planned=False)
-                frame = renderer.render()
-                writer.add_image(text.draw(frame, _clock(t, slowmo, release_time, float(times[-1]),
-                                                         simulated is not None)))
-        publish(writer_path, path)
-        tmp = None
-    except SimthrowError:
-        raise
-    except Exception as exc:
-        text = " ".join(str(exc).split())
-        if "OpenGL platform library has not been loaded" in text:
-            text = ("MuJoCo has no off-screen OpenGL context, probably because mujoco was imported before "
-                    "MUJOCO_GL was set: set MUJOCO_GL=egl in the environment, or import simthrow before mujoco")
-        raise RenderError(f"rendering {path.name!r} failed: {text}") from exc
-    finally:
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
-    elapsed = time.perf_counter() - start
-    return RenderInfo(path=path, frames=len(t_frames), fps=float(fps), width=int(width), height=int(height),
-                      duration=len(t_frames) / fps, sim_start=float(times[0]), sim_end=float(times[-1]),
-                      slowmo=float(slowmo), tail=float(tail), camera=camera_used, render_seconds=elapsed)
+    trails = tuple(trail_segments([release_xyz] + [ball_xyz[j] for j in range(trail_start, k, stride)] + [ball_xyz[k]])
+                   if t >= t_release else np.zeros((0, 2, 3)) for k, t in enumerate(t_frames))
+    clocks = tuple(_clock(t, slowmo, release_time, float(times[-1]), simulated is not None) for t in t_frames)
+    frames = FrameSet(width=int(width), height=int(height), zfar=float(model.vis.map.zfar),
+                      camera=camera_used, shadows=SHADOWS,
+                      qpos=q_frames, ball=ball_xyz, trails=trails, trail_radius=trail_radius,
+                      ball_radius=ball_radius, ball_rgba=ball_rgba,
+                      planned=None if planned is None else tuple(planned),
+                      simulated=None if simulated is None else tuple(simulated),
+                      marker_scale=marker_scale, text_left=tuple(text.left), legend=tuple(text.legend),
+                      clocks=clocks)
+    return frames, camera_used
 
 
 def _clock(t: float, slowmo: float, release_time: float | None, t_end: float, landed: bool) -> str:

@@ -1,0 +1,367 @@
+"""Drawing the frames of a rendered throw, in this process or in worker processes that render ahead.
+
+A :class:`FrameSet` holds everything a frame needs as plain values: the prepared model (pickled to
+the workers), the camera, the qpos and the decorations (trail segments, ball halo, landing markers)
+and the clock text of every frame. :class:`FramePainter` draws one frame from it: MuJoCo's scene,
+the decorations, then the text overlay. The serial path and every worker run this same code, so a
+parallel render gives the serial render's pixels: llvmpipe (Mesa's CPU rasteriser) and Pillow are
+deterministic for identical input, whatever their thread count.
+
+Parallel rendering (:func:`iter_frames` with ``workers`` > 1): each worker process has its own
+EGL context and renders the frames ``i, i + W, i + 2 W, ...`` of the distinct frames (interleaved,
+so the frames come back in video order and every worker stays busy to the end); it draws the
+overlay too, and sends the finished RGB frame through a pipe. The parent only receives frames in
+order and hands them to the encoder, which runs in its own ffmpeg process. A worker renders the
+next frame while its previous one waits in the pipe, so the workers render ahead of the encoder.
+
+Repeated frames: a frame whose qpos, drawn trail segments and clock text equal the previous
+frame's is drawn by exactly the same calls, so its pixels are the previous frame's; it is not
+rendered again but repeated. This is the hold after the landing (``tail``), a quarter of the
+frames of a typical 1.4 s throw at 30 frame/s.
+
+Threads of llvmpipe: llvmpipe rasterises with ``LP_NUM_THREADS`` threads (default: one per CPU).
+Worker processes already keep the cores busy, so each worker sets ``LP_NUM_THREADS`` to
+``max(1, cpus // workers)`` unless the environment sets it; measured on 2 cores (docs/rendering.md)
+this is as fast as the default and avoids oversubscribing the cores.
+
+Start method: workers are started with ``forkserver`` where it exists (else ``spawn``). ``fork``
+would be faster to start, but a process that already owns an EGL display (any earlier render in the
+same process) cannot be forked safely: the child inherits the display without llvmpipe's threads.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import struct
+import subprocess
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from simthrow.errors import RenderError
+from simthrow.render.camera import CameraView
+from simthrow.render.overlay import Overlay
+
+PLANNED_RGBA = (0.15, 0.45, 1.0, 1.0)
+SIMULATED_RGBA = (1.0, 0.8, 0.05, 1.0)
+TRAIL_RGBA = (0.95, 0.95, 0.95, 0.8)
+
+
+@dataclass(frozen=True, eq=False)
+class FrameSet:
+    """Everything needed to draw the frames of one video.
+
+    width, height [pixels]; zfar: the far clipping plane (MuJoCo's vis.map.zfar, in units of the
+    model's extent) that the camera needs; camera: a free camera, or a model camera's name; shadows: MuJoCo's shadow flag;
+    qpos: (F, nq) per frame; ball: (F, 3) [m] ball centre per frame; trails: F arrays (S, 2, 3) [m]
+    of the trail segments drawn in each frame; trail_radius [m]; ball_radius [m] and ball_rgba of
+    the halo sphere round the ball (None: no halo); planned, simulated: (x, y) [m] landing markers
+    or None; marker_scale [m]; text_left, legend: the overlay's fixed text; clocks: F clock lines.
+    """
+
+    width: int
+    height: int
+    zfar: float
+    camera: CameraView | str
+    shadows: bool
+    qpos: np.ndarray
+    ball: np.ndarray
+    trails: tuple
+    trail_radius: float
+    ball_radius: float
+    ball_rgba: tuple | None
+    planned: tuple | None
+    simulated: tuple | None
+    marker_scale: float
+    text_left: tuple
+    legend: tuple
+    clocks: tuple
+
+    @property
+    def frames(self) -> int:
+        return len(self.qpos)
+
+    def distinct(self) -> np.ndarray:
+        """Index of the frame whose pixels each frame repeats, shape (F,): k itself, or the previous
+        frame's source when qpos, trail segments and clock text are the same as frame k - 1's."""
+        source = np.arange(self.frames)
+        for k in range(1, self.frames):
+            if (self.clocks[k] == self.clocks[k - 1] and np.array_equal(self.qpos[k], self.qpos[k - 1])
+                    and np.array_equal(self.trails[k], self.trails[k - 1])):
+                source[k] = source[k - 1]
+        return source
+
+
+def trail_segments(points: np.ndarray) -> np.ndarray:
+    """Segments (S, 2, 3) [m] of the polyline through ``points`` (P, 3) that are drawn: those longer
+    than a nanometre (a capsule needs a direction)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    pairs = np.stack([points[:-1], points[1:]], axis=1)
+    if not len(pairs):
+        return pairs.reshape(0, 2, 3)
+    return pairs[np.linalg.norm(pairs[:, 1] - pairs[:, 0], axis=1) > 1e-9]
+
+
+# --------------------------------------------------------------------------------------------------
+# Scene decorations
+
+
+def _add_geom(scene: mujoco.MjvScene, gtype, size, pos, rgba, mat=None, connector=None) -> None:
+    if scene.ngeom >= scene.maxgeom:
+        return
+    geom = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(geom, gtype, np.asarray(size, float), np.asarray(pos, float),
+                        np.eye(3).ravel() if mat is None else np.asarray(mat, float).ravel(),
+                        np.asarray(rgba, np.float32))
+    if connector is not None:
+        mujoco.mjv_connector(geom, gtype, connector[0], np.asarray(connector[1], float),
+                             np.asarray(connector[2], float))
+    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+    scene.ngeom += 1
+
+
+def _add_trail(scene, segments: np.ndarray, radius: float) -> None:
+    for a, b in segments:
+        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), TRAIL_RGBA,
+                  connector=(radius, a, b))
+
+
+def _add_marker(scene, xy, scale: float, planned: bool) -> None:
+    x, y = float(xy[0]), float(xy[1])
+    if planned:  # blue cross on the plane and a tall thin pin
+        rgba, arm, pin, pin_r = PLANNED_RGBA, 1.4 * scale, 3.0 * scale, 0.06 * scale
+        for angle in (math.pi / 4, -math.pi / 4):
+            c, s = math.cos(angle), math.sin(angle)
+            mat = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+            _add_geom(scene, mujoco.mjtGeom.mjGEOM_BOX, (arm, 0.12 * scale, 0.004 * scale),
+                      (x, y, 0.012 * scale), rgba, mat=mat)
+    else:  # yellow disc on the plane and a short thick pin
+        rgba, pin, pin_r = SIMULATED_RGBA, 2.0 * scale, 0.12 * scale
+        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, (scale, 0.004 * scale, 0.0),
+                  (x, y, 0.006 * scale), rgba)
+    _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), rgba,
+              connector=(pin_r, (x, y, 0.0), (x, y, pin)))
+    _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (2.5 * pin_r,) * 3, (x, y, pin), rgba)
+
+
+# --------------------------------------------------------------------------------------------------
+# Drawing
+
+
+class FramePainter:
+    """Draws frames with its own MuJoCo renderer (one EGL context) for ``model`` (the prepared
+    model; its far plane is set from each FrameSet); close() frees the context."""
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.renderer = mujoco.Renderer(model, height, width)
+        self._frames = None
+
+    def _use(self, frames: FrameSet) -> None:
+        if frames is not self._frames:
+            self._frames = frames
+            self.model.vis.map.zfar = frames.zfar
+            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = frames.shadows
+            self._camera = frames.camera.to_mjv() if isinstance(frames.camera, CameraView) else frames.camera
+            self._text = Overlay(frames.width, frames.height, list(frames.text_left), list(frames.legend))
+
+    def draw(self, frames: FrameSet, k: int) -> np.ndarray:
+        """Frame k of ``frames``, (height, width, 3) uint8, text included."""
+        self._use(frames)
+        f, model, data = frames, self.model, self.data
+        data.qpos[:] = f.qpos[k]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_camlight(model, data)
+        self.renderer.update_scene(data, self._camera)
+        scene = self.renderer.scene
+        _add_trail(scene, f.trails[k], f.trail_radius)
+        if f.ball_rgba is not None:
+            _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (f.ball_radius,) * 3, f.ball[k], f.ball_rgba)
+        if f.planned is not None:
+            _add_marker(scene, f.planned, f.marker_scale, planned=True)
+        if f.simulated is not None:
+            _add_marker(scene, f.simulated, f.marker_scale, planned=False)
+        return self._text.draw(self.renderer.render(), f.clocks[k])
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def default_workers() -> int:
+    """Rendering processes used by default: one per CPU this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+class FrameSource:
+    """Draws the frames of FrameSets for one prepared model, in this process (workers = 1) or in
+    worker processes started at construction, so they start up while the caller prepares the
+    frames. Use as a context manager; the workers stop on exit."""
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1):
+        self.model, self.width, self.height = model, int(width), int(height)
+        self.workers = max(1, int(workers))
+        self._painter = None
+        self._procs = []
+        if self.workers > 1:
+            self._start()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def frames(self, frames: FrameSet) -> Iterator[np.ndarray]:
+        """The frames in order, each (height, width, 3) uint8; repeated frames are drawn once, the
+        distinct ones interleaved across the workers. A FrameSource draws one FrameSet with
+        workers (they exit after it); in this process, any number."""
+        source = frames.distinct()
+        todo = [k for k in range(frames.frames) if source[k] == k]
+        if self.workers == 1:
+            if self._painter is None:
+                self._painter = FramePainter(self.model, self.width, self.height)
+            painter = self._painter
+
+            def draw(k: int) -> np.ndarray:
+                return painter.draw(frames, k)
+        else:
+            if not self._procs:
+                raise RenderError("this FrameSource's workers have already drawn their frames")
+            chunks = [todo[i::len(self._procs)] for i in range(len(self._procs))]
+            for proc, chunk in zip(self._procs, chunks):
+                self._send(proc, b"J", pickle.dumps((frames, chunk), protocol=pickle.HIGHEST_PROTOCOL))
+                proc.stdin.close()
+            order = {k: i % len(self._procs) for i, k in enumerate(todo)}
+
+            def draw(k: int) -> np.ndarray:
+                return self._receive(order[k])
+        last = None
+        for k in range(frames.frames):
+            if source[k] == k:
+                last = draw(k)
+            yield last
+
+    def close(self) -> None:
+        if self._painter is not None:
+            self._painter.close()
+            self._painter = None
+        for proc in self._procs:
+            for stream in (proc.stdin, proc.stdout):
+                try:
+                    stream.close()
+                except OSError:
+                    pass
+        for proc in self._procs:
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        self._procs = []
+
+    # Worker processes: ``python -c`` running :func:`_worker` (not multiprocessing, whose spawn and
+    # forkserver methods re-import the caller's main script in every worker), talking through
+    # stdin and stdout with messages of a tag byte, an 8-byte length and the payload.
+
+    def _start(self) -> None:
+        env = dict(os.environ)
+        env.setdefault("LP_NUM_THREADS", str(max(1, default_workers() // self.workers)))
+        root = str(Path(__file__).resolve().parents[2])  # the folder holding the simthrow package
+        env["PYTHONPATH"] = os.pathsep.join([root] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+        command = [sys.executable, "-c", "from simthrow.render.frames import _worker; _worker()"]
+        setup = pickle.dumps((self.model, self.width, self.height), protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            for _ in range(self.workers):
+                proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
+                self._procs.append(proc)
+                self._send(proc, b"M", setup)
+        except BaseException:
+            self.close()
+            raise
+
+    def _send(self, proc, tag: bytes, payload: bytes) -> None:
+        try:
+            _write_message(proc.stdin, tag, payload)
+        except (BrokenPipeError, OSError):
+            raise RenderError(self._stopped(proc)) from None
+
+    def _receive(self, i: int) -> np.ndarray:
+        proc = self._procs[i]
+        tag, payload = _read_message(proc.stdout)
+        if tag == b"F":
+            return np.frombuffer(payload, np.uint8).reshape(self.height, self.width, 3)
+        if tag == b"E":
+            raise RenderError(payload.decode(errors="replace"))
+        raise RenderError(self._stopped(proc))
+
+    @staticmethod
+    def _stopped(proc) -> str:
+        try:
+            code = proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            code = None
+        return f"a rendering worker stopped unexpectedly (exit code {code})"
+
+
+_HEADER = struct.Struct("<cQ")
+
+
+def _write_message(stream, tag: bytes, payload) -> None:
+    stream.write(_HEADER.pack(tag, len(memoryview(payload).cast("B"))))
+    stream.write(payload)
+    stream.flush()
+
+
+def _read_message(stream) -> tuple[bytes, bytes]:
+    """(tag, payload), or (b"", b"") when the stream ends early."""
+    head = stream.read(_HEADER.size)
+    if len(head) < _HEADER.size:
+        return b"", b""
+    tag, size = _HEADER.unpack(head)
+    payload = stream.read(size)
+    return (tag, payload) if len(payload) == size else (b"", b"")
+
+
+def _worker() -> None:
+    """A rendering worker: read the model (b"M") and then (FrameSet, frame indices) (b"J") on stdin,
+    write each frame's RGB bytes (b"F") to stdout, or one error line (b"E")."""
+    out = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)  # anything printed (MuJoCo warnings) goes to stderr, not into the frame stream
+    painter = None
+    try:
+        tag, payload = _read_message(sys.stdin.buffer)
+        if tag != b"M":
+            return
+        model, width, height = pickle.loads(payload)
+        painter = FramePainter(model, width, height)
+        tag, payload = _read_message(sys.stdin.buffer)
+        if tag != b"J":
+            return
+        frames, chunk = pickle.loads(payload)
+        for k in chunk:
+            _write_message(out, b"F", np.ascontiguousarray(painter.draw(frames, k)))
+    except (BrokenPipeError, KeyboardInterrupt):
+        pass  # the parent stopped reading
+    except Exception as exc:  # noqa: BLE001  (reported to the parent, which raises RenderError)
+        try:
+            _write_message(out, b"E", " ".join(f"rendering failed: {type(exc).__name__}: {exc}".split()).encode())
+        except OSError:
+            pass
+    finally:
+        if painter is not None:
+            painter.close()
+        try:
+            out.close()
+        except OSError:
+            pass
