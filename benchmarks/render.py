@@ -1,13 +1,21 @@
 """Rendering speed: frames per second of simthrow.render.video.render_throw (MuJoCo off-screen rendering
-through EGL, overlay, H.264 encoding) at several frame sizes.
+through EGL, overlay, H.264 encoding) with one and with several rendering processes, against a bare
+``mujoco.Renderer`` loop over the same frames in the same run.
 
 The throw is kinematic, not simulated: the arm follows the Ruckig trajectory through its KTOP release
 state (acceleration limit 10 rad/s^2), the ball rides on the end-effector site until the release and
 then follows the ballistic parabola until it reaches z = 0. Rendering cost does not depend on how
 the qpos was obtained.
 
-    python benchmarks/render.py                     # rr arm, 320x240, 640x480, 1280x720
+The bare loop is the floor of what one process can do with the same pixels: the model copy, camera
+and far plane that render_throw uses (simthrow.render.video.prepare_frames), one renderer made
+before the clock starts, and per frame only the kinematics, ``update_scene`` and ``render`` (no
+trail, markers, text, encoding, and every frame rendered, the held ones included). render_throw's
+time includes everything: worker start-up, its renderers, the frame preparation and the encoding.
+
+    python benchmarks/render.py                      # rr arm, 320x240, 640x480, 1280x720
     python benchmarks/render.py --arm 6r --size 640x480 --json
+    python benchmarks/render.py --arm 6r --size 640x480 --workers 2 --worker-lp-threads 2
 """
 
 from __future__ import annotations
@@ -15,21 +23,23 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import tempfile
 import time
 
-import numpy as np
-
 import simthrow  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
-import mujoco
 
-from simthrow.model.arm import Arm
+# isort: split
+import mujoco
+import numpy as np
+from _machine import load, load_line, with_machine
+
 from simthrow.flight.vacuum import G, flight_time, landing_point
+from simthrow.model.arm import Arm
 from simthrow.model.limits import Limits
-from simthrow.model.scene import build_scene
-from simthrow.render.video import render_throw
+from simthrow.render.camera import CameraView
+from simthrow.render.frames import default_workers
+from simthrow.render.video import prepare_frames, render_throw
 from simthrow.trajectory.throw import plan_throw
 
 RELEASE_STATES = {
@@ -45,7 +55,7 @@ RELEASE_STATES = {
 def kinematic_throw(arm: Arm, q_release, qdot_release, accel: float = 10.0, dt: float = 1e-3):
     """(times (T,), qpos (T, nq), release_time, landing (x, y)) of a throw of ``arm``'s model: arm
     on its trajectory, ball on the site until release, then on the parabola down to z = 0."""
-    model = build_scene(arm).model
+    model = arm.model
     limits = Limits(q_min=arm.limits.q_min, q_max=arm.limits.q_max, velocity=arm.limits.velocity,
                     accel=np.full(arm.n, accel), jerk=None)
     traj = plan_throw(q_release, qdot_release, limits)
@@ -83,52 +93,98 @@ def parse_size(text: str):
     return int(w), int(h)
 
 
+def bare_loop(model, frames, repeat: int) -> float:
+    """Fastest wall time [s] of ``repeat`` bare renders of every frame of ``frames``."""
+    model.vis.map.zfar = frames.zfar
+    camera = frames.camera.to_mjv() if isinstance(frames.camera, CameraView) else frames.camera
+    data = mujoco.MjData(model)
+    best = float("inf")
+    with mujoco.Renderer(model, frames.height, frames.width) as renderer:
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = frames.shadows
+        renderer.update_scene(data, camera)
+        renderer.render()  # first frame: shader compilation
+        for _ in range(max(1, repeat)):
+            start = time.perf_counter()
+            for q in frames.qpos:
+                data.qpos[:] = q
+                mujoco.mj_kinematics(model, data)
+                mujoco.mj_comPos(model, data)
+                mujoco.mj_camlight(model, data)
+                renderer.update_scene(data, camera)
+                renderer.render()
+            best = min(best, time.perf_counter() - start)
+    return best
+
+
 def main(argv=None) -> int:
+    before = load()
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--arm", default="rr", choices=sorted(RELEASE_STATES))
     parser.add_argument("--size", action="append", type=parse_size, metavar="WxH",
                         help="frame size (repeatable; default 320x240, 640x480, 1280x720)")
     parser.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
     parser.add_argument("--slowmo", type=float, default=1.0, help="slow-motion factor (default 1)")
-    parser.add_argument("--repeat", type=int, default=3, help="renders per size; the fastest counts (default 3)")
+    parser.add_argument("--workers", action="append", type=int, metavar="N",
+                        help=f"render_throw's rendering processes (repeatable; default 1 and {default_workers()}, "
+                        "all CPUs)")
+    parser.add_argument("--worker-lp-threads", type=int, metavar="T",
+                        help="LP_NUM_THREADS (llvmpipe's rasteriser threads) of the worker processes "
+                        "(default: CPUs // workers); this process keeps its own")
+    parser.add_argument("--repeat", type=int, default=3, help="renders per setting; the fastest counts (default 3)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     sizes = args.size or [(320, 240), (640, 480), (1280, 720)]
+    worker_counts = args.workers or sorted({1, default_workers()})
+    repeat = max(1, args.repeat)
 
     arm = Arm.builtin(args.arm)
     times, qpos, t_release, landing = kinematic_throw(arm, *RELEASE_STATES[args.arm])
-    model = build_scene(arm).model
+    options = {"release_time": t_release, "planned_landing": landing, "simulated_landing": landing,
+               "overlay": [f"arm {args.arm}"], "fps": args.fps, "slowmo": args.slowmo}
     results = []
     with tempfile.TemporaryDirectory() as folder:
-        # Warm-up: imports, font loading and the first EGL context are not part of the measurement.
-        render_throw(model, times[:2], qpos[:2], os.path.join(folder, "warmup.mp4"), width=64, height=48, tail=0)
+        # Warm-up: imports, font loading and this process's first EGL context are not measured.
+        render_throw(arm.model, times[:2], qpos[:2], os.path.join(folder, "warmup.mp4"), width=64, height=48,
+                     tail=0, workers=1)
+        if args.worker_lp_threads is not None:  # read by the workers; this process's llvmpipe is set up
+            os.environ["LP_NUM_THREADS"] = str(args.worker_lp_threads)
         for width, height in sizes:
-            path = os.path.join(folder, f"throw_{width}x{height}.mp4")
-            wall = float("inf")
-            for _ in range(max(1, args.repeat)):
-                start = time.perf_counter()
-                info = render_throw(model, times, qpos, path, release_time=t_release, planned_landing=landing,
-                                    simulated_landing=landing, overlay=[f"arm {args.arm}"], fps=args.fps,
-                                    width=width, height=height, slowmo=args.slowmo)
-                wall = min(wall, time.perf_counter() - start)
-            results.append({"width": width, "height": height, "frames": info.frames,
-                            "seconds": round(wall, 3), "fps": round(info.frames / wall, 2),
-                            "video_seconds": round(info.duration, 3),
-                            "realtime_factor": round(info.duration / wall, 3),
-                            "bytes": os.path.getsize(path)})
-    report = {"benchmark": "render", "arm": args.arm, "video_fps": args.fps, "slowmo": args.slowmo,
-              "repeat": max(1, args.repeat), "load_average": [round(x, 2) for x in os.getloadavg()],
-              "mujoco": mujoco.__version__, "mujoco_gl": os.environ.get("MUJOCO_GL"),
-              "machine": platform.machine(), "cpus": os.cpu_count(), "results": results}
+            model, frames = prepare_frames(arm.model, times, qpos, width=width, height=height, **options)
+            bare = bare_loop(model, frames, repeat)
+            row = {"width": width, "height": height, "frames": frames.frames,
+                   "distinct_frames": len(set(frames.distinct().tolist())),
+                   "bare_seconds": round(bare, 3), "bare_fps": round(frames.frames / bare, 2), "render_throw": []}
+            for workers in worker_counts:
+                path = os.path.join(folder, f"throw_{width}x{height}_{workers}.mp4")
+                wall = float("inf")
+                for _ in range(repeat):
+                    start = time.perf_counter()
+                    info = render_throw(arm.model, times, qpos, path, width=width, height=height, workers=workers,
+                                        **options)
+                    wall = min(wall, time.perf_counter() - start)
+                row["render_throw"].append({"workers": workers, "seconds": round(wall, 3),
+                                            "fps": round(info.frames / wall, 2),
+                                            "speedup_vs_bare": round(bare / wall, 3),
+                                            "realtime_factor": round(info.duration / wall, 3),
+                                            "bytes": os.path.getsize(path)})
+            results.append(row)
+    report = with_machine("render", results, before, arm=args.arm, rollout_seconds=round(float(times[-1]), 3),
+                          video_fps=args.fps, slowmo=args.slowmo, repeat=repeat,
+                          worker_lp_threads=args.worker_lp_threads, mujoco_gl=os.environ.get("MUJOCO_GL"),
+                          lp_num_threads=os.environ.get("LP_NUM_THREADS"))
     if args.json:
         print(json.dumps(report, indent=2))
     else:
         print(f"render_throw, arm {args.arm}, {times[-1]:.3f} s rollout, video {args.fps:g} frame/s, "
-              f"MUJOCO_GL={report['mujoco_gl']}, mujoco {mujoco.__version__}, {report['cpus']} CPUs, "
-              f"load {report['load_average'][0]:.2f}; fastest of {report['repeat']}")
+              f"MUJOCO_GL={report['mujoco_gl']}, mujoco {mujoco.__version__}; fastest of {repeat}")
+        print(f"  {load_line(report)}")
         for r in results:
-            print(f"  {r['width']:>5}x{r['height']:<5} {r['frames']:4d} frames  {r['seconds']:7.2f} s  "
-                  f"{r['fps']:7.1f} frame/s  ({r['realtime_factor']:.2f}x real time)")
+            print(f"  {r['width']:>5}x{r['height']:<5} {r['frames']:4d} frames ({r['distinct_frames']} distinct)  "
+                  f"bare renderer {r['bare_fps']:6.1f} frame/s")
+            for w in r["render_throw"]:
+                print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '}  "
+                      f"{w['seconds']:6.2f} s  {w['fps']:6.1f} frame/s  {w['speedup_vs_bare']:5.2f}x bare  "
+                      f"({w['realtime_factor']:.2f}x real time)")
     return 0
 
 

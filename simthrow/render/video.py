@@ -293,6 +293,48 @@ def _check_rollout(model: mujoco.MjModel, times, qpos):
     return times, qpos
 
 
+def render_model(model: mujoco.MjModel, width: int, height: int) -> mujoco.MjModel:
+    """The copy of ``model`` that renders a video: a brighter headlight and an off-screen buffer at
+    least width x height [pixels]; the far plane is set later, from the fitted camera."""
+    model = copy.deepcopy(model)
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT
+    model.vis.headlight.diffuse[:] = HEADLIGHT_DIFFUSE
+    return model
+
+
+def prepare_frames(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, *, ball_body: str = "ball",
+                   release_time: float | None = None, planned_landing=None, simulated_landing=None,
+                   overlay: list[str] | None = None, fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH,
+                   height: int = DEFAULT_HEIGHT, slowmo: float = 1.0, camera: str | None = None,
+                   tail: float = 0.5) -> tuple[mujoco.MjModel, FrameSet]:
+    """(the model copy that renders, the frames to draw) of what :func:`render_throw` would render
+    with the same arguments, without rendering: for drawing frames with
+    :class:`simthrow.render.frames.FrameSource` (or a bare renderer, as the benchmark does)."""
+    check_video_options(fps=fps, width=width, height=height, slowmo=slowmo, tail=tail, suffix=".gif")
+    times, qpos, ball, planned, simulated = _check_inputs(model, times, qpos, ball_body, release_time,
+                                                          planned_landing, simulated_landing, camera)
+    model = render_model(model, width, height)
+    frames, _ = _frame_set(model, times, qpos, ball, release_time=release_time, planned=planned,
+                           simulated=simulated, overlay=overlay, fps=fps, width=width, height=height,
+                           slowmo=slowmo, tail=tail, camera=camera)
+    return model, frames
+
+
+def _check_inputs(model, times, qpos, ball_body, release_time, planned_landing, simulated_landing, camera):
+    """(times, qpos, ball body id, planned xy, simulated xy) checked; RenderError for bad input."""
+    times, qpos = _check_rollout(model, times, qpos)
+    ball = _body_id(model, ball_body)
+    planned = _landing_xy(planned_landing, "planned_landing")
+    simulated = _landing_xy(simulated_landing, "simulated_landing")
+    if camera is not None:
+        check_camera(model, camera)
+    if release_time is not None and not math.isfinite(release_time):
+        raise RenderError(f"release_time must be finite, got {release_time!r}")
+    return times, qpos, ball, planned, simulated
+
+
 def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, path, *,
                  ball_body: str = "ball", release_time: float | None = None,
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
@@ -320,21 +362,10 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     """
     path = check_video_path(path)
     check_video_options(fps=fps, width=width, height=height, slowmo=slowmo, tail=tail, suffix=path.suffix)
-    times, qpos = _check_rollout(model, times, qpos)
-    ball = _body_id(model, ball_body)
-    planned = _landing_xy(planned_landing, "planned_landing")
-    simulated = _landing_xy(simulated_landing, "simulated_landing")
-    if camera is not None:
-        check_camera(model, camera)
-    if release_time is not None and not math.isfinite(release_time):
-        raise RenderError(f"release_time must be finite, got {release_time!r}")
+    times, qpos, ball, planned, simulated = _check_inputs(model, times, qpos, ball_body, release_time,
+                                                          planned_landing, simulated_landing, camera)
     workers = check_workers(workers)
-
-    model = copy.deepcopy(model)
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
-    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
-    model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT
-    model.vis.headlight.diffuse[:] = HEADLIGHT_DIFFUSE
+    model = render_model(model, width, height)
     start = time.perf_counter()
     n_frames = frame_count(float(times[-1] - times[0]), fps, slowmo, tail)
     tmp = None
