@@ -12,6 +12,7 @@ import sys
 
 from simthrow.errors import SimthrowError
 from simthrow.cli.common import ArgumentParser, CliError
+from simthrow.cli.notices import compile_notice
 
 SUBCOMMANDS = ("rsop", "ktop", "validate", "experiment", "design")
 """Modules of simthrow.cli that define a subcommand, in help order."""
@@ -37,7 +38,8 @@ def main(argv=None) -> int:
     except SystemExit as exc:  # usage error (already printed as one line) or --help
         return int(exc.code or 0)
     try:
-        return int(args.run(args) or 0)
+        with compile_notice():  # one line on stderr while numba compiles the kernels on a first run
+            return int(args.run(args) or 0)
     except CliError as exc:
         print(f"simthrow: error: {exc}", file=sys.stderr)
         return 2

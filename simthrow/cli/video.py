@@ -1,5 +1,5 @@
 """Video options shared by the commands that simulate a throw: ``--video PATH --fps F --size WxH
---slowmo S --camera NAME``.
+--slowmo S --camera NAME --workers N --progress/--no-progress``.
 
 A command adds them with :func:`add_video_options`, checks them with :func:`video_path` before it
 simulates (a bad path or size fails at once, not after the simulation), and passes
@@ -9,9 +9,11 @@ simulates (a bad path or size fails at once, not after the simulation), and pass
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
-from simthrow.cli.common import positive_number
+from simthrow.cli.common import int_at_least, positive_number
+from simthrow.render.frames import default_workers
 from simthrow.render.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH, MAX_SIZE, check_camera, check_video_options, check_video_path
 
 
@@ -39,6 +41,11 @@ def add_video_options(parser: argparse.ArgumentParser) -> None:
                        help="play S times slower than real time (default 1: real time)")
     group.add_argument("--camera", metavar="NAME",
                        help="a camera of the model (default: a camera fitted to the arm and the flight)")
+    group.add_argument("--workers", type=int_at_least(1), metavar="N",
+                       help=f"render the frames in N processes (default: all CPUs, {default_workers()} here; "
+                       "1 renders in this process)")
+    group.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                       help="a progress bar on stderr while the video renders (default: when stderr is a terminal)")
 
 
 def video_path(args, model=None) -> Path | None:
@@ -57,9 +64,14 @@ def video_path(args, model=None) -> Path | None:
 
 def video_kwargs(args) -> dict:
     """Keyword arguments of render_throw from the parsed video options (fps, width, height, slowmo,
-    camera)."""
+    camera, workers, progress)."""
     width, height = args.size
-    return {"fps": args.fps, "width": width, "height": height, "slowmo": args.slowmo, "camera": args.camera}
+    return {"fps": args.fps, "width": width, "height": height, "slowmo": args.slowmo, "camera": args.camera,
+            "workers": args.workers, "progress": _progress(args)}
+
+
+def _progress(args) -> bool:
+    return sys.stderr.isatty() if args.progress is None else bool(args.progress)
 
 
 def video_options(args):
@@ -70,4 +82,4 @@ def video_options(args):
 
     width, height = args.size
     return VideoOptions(path=args.video, fps=args.fps, width=width, height=height, slowmo=args.slowmo,
-                        camera=args.camera)
+                        camera=args.camera, workers=args.workers, progress=_progress(args))

@@ -51,7 +51,8 @@ tenths of a second. At 0.5 s the first version simulated a 4.4 m landing error a
 class VideoOptions:
     """A video of the simulated throw: path (.mp4 or .gif), fps [frames/s], width and height
     [pixels], slowmo (video seconds per simulated second), camera (a model camera, or None for the
-    fitted free camera). Checked by the renderer before any simulation."""
+    fitted free camera), workers (rendering processes, None for one per CPU), progress (a progress
+    bar on stderr while it renders). Checked by the renderer before any simulation."""
 
     path: Path
     fps: float = 30.0
@@ -59,6 +60,8 @@ class VideoOptions:
     height: int = 480
     slowmo: float = 1.0
     camera: str | None = None
+    workers: int | None = None
+    progress: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "path", Path(self.path))

@@ -40,7 +40,7 @@ from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline.config import ThrowConfig, VideoOptions
 from simthrow.pipeline.torque_feasible import TorqueFeasibleThrow, farthest_torque_feasible
-from simthrow.render.video import RenderInfo, check_camera, check_video_options, check_video_path, render_throw
+from simthrow.render.video import RenderInfo, check_camera, check_video_options, check_video_path, check_workers, render_throw
 from simthrow.render.overlay import summary_lines
 from simthrow.simulate.dynamics import TorqueReport, rollout_torques
 from simthrow.simulate.rollout import Gains, Rollout, simulate
@@ -287,6 +287,7 @@ def _check_video(video: VideoOptions, model) -> None:
                         suffix=video.path.suffix)
     if video.camera is not None:
         check_camera(model, video.camera)
+    check_workers(video.workers)
 
 
 def verdict_of(landing_error: float, margins: LimitMargins, torques: TorqueReport, config: ThrowConfig) -> Verdict:
@@ -339,7 +340,8 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
         video = render_throw(rollout.model, rollout.times[:last], rollout.qpos[:last], v.path,
                              release_time=rollout.release_time, planned_landing=solution.landing,
                              simulated_landing=landing, overlay=summary_lines(arm.name, solution.landing, landing),
-                             fps=v.fps, width=v.width, height=v.height, slowmo=v.slowmo, camera=v.camera)
+                             fps=v.fps, width=v.width, height=v.height, slowmo=v.slowmo, camera=v.camera,
+                             workers=v.workers, progress=v.progress)
     return ValidationReport(
         arm=arm.name, planned=solution, trajectory=planned.trajectory, margins=planned.margins,
         within_limits=planned.within_limits, rollout=rollout, landing=landing,
