@@ -6,6 +6,7 @@ straight into its free joint's qpos, which is all the renderer looks at.
 """
 
 import argparse
+import dataclasses
 import math
 import os
 import subprocess
@@ -22,8 +23,9 @@ from simthrow.cli.video import add_video_options, video_kwargs, video_path
 from simthrow.errors import SimthrowError
 from simthrow.model.scene import build_scene
 from simthrow.render.camera import CameraView, fit_camera
+from simthrow.render.frames import FramePainter, FrameSource
 from simthrow.render.overlay import summary_lines
-from simthrow.render.video import RenderError, RenderInfo, check_video_options, check_video_path, frame_count, frame_times, render_throw, sample_qpos
+from simthrow.render.video import RenderError, RenderInfo, check_video_options, check_video_path, frame_count, frame_times, prepare_frames, render_throw, sample_qpos
 
 G = 9.81
 SMALL = dict(width=160, height=120)
@@ -248,12 +250,91 @@ def test_a_failed_render_leaves_an_existing_video_untouched_and_no_temporary_fil
     def broken(self, frame, clock):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(simthrow.render.overlay.Overlay, "draw", broken)
+    monkeypatch.setattr(simthrow.render.overlay.Overlay, "draw", broken)  # in this process: workers=1
     times, qpos, _ = parabola_rollout(rr)
     with pytest.raises(RenderError, match="disk full"):
-        render_throw(rr, times[:50], qpos[:50], path, fps=10, **SMALL)
+        render_throw(rr, times[:50], qpos[:50], path, fps=10, workers=1, **SMALL)
     assert path.read_bytes() == b"previous video"
     assert [p.name for p in tmp_path.iterdir()] == ["throw.mp4"]
+
+
+# --- parallel rendering -----------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def throw_frames(rr):
+    """(prepared model, FrameSet) of a throw with markers, trail and text: 160x120 at 20 frame/s."""
+    times, qpos, landing = parabola_rollout(rr)
+    return prepare_frames(rr, times, qpos, release_time=0.0, planned_landing=landing,
+                          simulated_landing=landing + (0.05, 0.0), fps=20, tail=0.5, **SMALL)
+
+
+def draw_all(model, frames, workers):
+    with FrameSource(model, frames.width, frames.height, workers) as source:
+        return np.array([f.copy() for f in source.frames(frames)])
+
+
+@pytest.mark.parametrize("workers", [2, 3])
+def test_worker_processes_draw_the_serial_frames_pixel_for_pixel_in_order(throw_frames, workers):
+    model, frames = throw_frames
+    serial = draw_all(model, frames, 1)
+    parallel = draw_all(model, frames, workers)
+    assert serial.shape == (frames.frames, 120, 160, 3)
+    # Not a frozen picture (which any order would reproduce): consecutive flight frames differ.
+    assert np.all(np.abs(np.diff(serial[:20].astype(int), axis=0)).sum(axis=(1, 2, 3)) > 0)
+    assert np.array_equal(parallel, serial)
+
+
+def test_a_parallel_and_a_serial_video_decode_to_the_same_frames(rr, tmp_path):
+    times, qpos, landing = parabola_rollout(rr)
+    kw = dict(release_time=0.0, planned_landing=landing, simulated_landing=landing, fps=15, **SMALL)
+    one = render_throw(rr, times, qpos, tmp_path / "one.mp4", workers=1, **kw)
+    two = render_throw(rr, times, qpos, tmp_path / "two.mp4", workers=2, **kw)
+    assert (one.workers, two.workers) == (1, 2)
+    assert np.array_equal(read_video(one.path)[1], read_video(two.path)[1])
+
+
+def test_held_frames_are_repeats_with_the_pixels_of_a_fresh_render(throw_frames):
+    """The hold after the landing shows the final state and the same clock: those frames are drawn
+    once, and a fresh draw of each gives the same pixels."""
+    model, frames = throw_frames
+    source = frames.distinct()
+    held = [k for k in range(frames.frames) if source[k] != k]
+    assert len(held) == round(20 * 0.5) - 1  # every hold frame but the first repeats the one before
+    assert all(frames.clocks[k] == frames.clocks[-1] for k in held)
+    painter = FramePainter(model, frames.width, frames.height)
+    try:
+        first = painter.draw(frames, int(source[held[0]])).copy()
+        for k in (held[0], held[-1]):
+            assert np.array_equal(painter.draw(frames, k), first)
+        # A flight frame is not a repeat, and looks different.
+        assert source[5] == 5 and not np.array_equal(painter.draw(frames, 5), first)
+    finally:
+        painter.close()
+
+
+def test_a_failing_worker_raises_a_render_error_with_its_reason(throw_frames):
+    model, frames = throw_frames
+    broken = dataclasses.replace(frames, camera="no_such_camera")
+    with pytest.raises(RenderError, match="no_such_camera"):
+        draw_all(model, broken, 2)
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+def test_render_throw_rejects_a_bad_worker_count(rr, tmp_path, workers):
+    times, qpos, _ = parabola_rollout(rr)
+    with pytest.raises(RenderError, match="workers"):
+        render_throw(rr, times, qpos, tmp_path / "a.mp4", workers=workers, **SMALL)
+
+
+def test_render_throw_shows_a_progress_bar_on_stderr_when_asked(rr, tmp_path, capsys):
+    times, qpos, _ = parabola_rollout(rr)
+    info = render_throw(rr, times[:300], qpos[:300], tmp_path / "a.mp4", fps=10, tail=0.0, workers=1,
+                        progress=True, **SMALL)
+    err = capsys.readouterr().err
+    assert "a.mp4" in err and f"{info.frames}/{info.frames}" in err
+    render_throw(rr, times[:300], qpos[:300], tmp_path / "b.mp4", fps=10, tail=0.0, workers=1, **SMALL)
+    assert capsys.readouterr().err == ""
 
 
 # --- checks before any simulation work ------------------------------------------------------------
@@ -425,16 +506,25 @@ def parse(argv):
 def test_video_options_become_render_throw_keywords(tmp_path):
     args = parse(["--video", str(tmp_path / "t.mp4"), "--fps", "24", "--size", "320x240", "--slowmo", "4"])
     assert video_path(args) == tmp_path / "t.mp4"
-    assert video_kwargs(args) == dict(fps=24.0, width=320, height=240, slowmo=4.0, camera=None)
+    assert video_kwargs(args) == dict(fps=24.0, width=320, height=240, slowmo=4.0, camera=None, workers=None,
+                                      progress=False)
 
 
 def test_video_options_default_to_real_time_at_the_default_size():
     args = parse([])
     assert video_path(args) is None
-    assert video_kwargs(args) == dict(fps=30.0, width=640, height=480, slowmo=1.0, camera=None)
+    assert video_kwargs(args) == dict(fps=30.0, width=640, height=480, slowmo=1.0, camera=None, workers=None,
+                                      progress=False)
 
 
-@pytest.mark.parametrize("argv", [["--size", "640"], ["--size", "0x480"], ["--fps", "0"], ["--slowmo", "nan"]])
+def test_video_workers_and_progress_options_reach_render_throw():
+    kwargs = video_kwargs(parse(["--workers", "3", "--progress"]))
+    assert kwargs["workers"] == 3 and kwargs["progress"] is True
+    assert video_kwargs(parse(["--workers", "1", "--no-progress"]))["progress"] is False
+
+
+@pytest.mark.parametrize("argv", [["--size", "640"], ["--size", "0x480"], ["--fps", "0"], ["--slowmo", "nan"],
+                                  ["--workers", "0"], ["--workers", "two"]])
 def test_malformed_video_options_are_usage_errors(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         parse(argv)
