@@ -16,6 +16,8 @@ import json
 import sys
 import time
 
+from _machine import load, load_line, with_machine
+
 from simthrow.model.arm import Arm
 from simthrow.experiments.parallel import default_jobs
 from simthrow.experiments.rsop import rsop_table
@@ -25,6 +27,7 @@ STUDY_OPT9_MS = {"rr": 27.0, "rrr": 43.0, "6r": 137.0}
 
 
 def main(argv=None) -> int:
+    before = load()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=1000, help="trials per procedure (default 1000)")
     ap.add_argument("--jobs", type=int, default=default_jobs(), help="worker processes (default: all CPUs)")
@@ -47,8 +50,9 @@ def main(argv=None) -> int:
     total = time.perf_counter() - t0
     result = {"trials": args.trials, "jobs": args.jobs, "total_optimisations": sum(r["optimisations"] for r in rows),
               "total_wall_s": total, "arms": rows}
+    report = with_machine("experiments", result, before)
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json.dumps(report, indent=2))
         return 0
     print(f"{'arm':5} {'optimisations':>13} {'wall s':>7} {'ms/opt':>7} {'Opt9 ms':>8} {'study Opt9 ms':>13}")
     for r in rows:
@@ -56,6 +60,7 @@ def main(argv=None) -> int:
               f"{r['opt9_mean_ms']:8.2f} {r['study_opt9_ms']:13.0f}")
     print(f"total {result['total_optimisations']} optimisations in {total:.1f} s with {args.jobs} workers "
           "(worker start-up included)")
+    print(load_line(report))
     return 0
 
 

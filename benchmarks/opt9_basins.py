@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 from scipy.optimize import minimize
+from _machine import load, load_line, with_machine
 from tqdm import tqdm
 
 from simthrow.model.arm import Arm
@@ -33,6 +34,7 @@ def gradient_flow(prob, X, steps=4000, rate=0.01):
 
 
 def main(argv=None) -> int:
+    before = load()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arm", default="6r")
     ap.add_argument("--trials", type=int, default=200)
@@ -63,12 +65,13 @@ def main(argv=None) -> int:
     result = {"arm": args.arm, "trials": args.trials, "best": best, "rows": rows,
               "slsqp_and_gradient_flow_agree_pct": same}
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json.dumps(with_machine("opt9_basins", result, before), indent=2))
         return 0
     print(f"{args.arm}: {args.trials} Opt9 guesses, global optimum {best:.4f} m")
     for r in rows:
         print(f"  {r['method']:14s} success {r['success_pct']:5.1f} %   inferior optima reached: {r['optima']}")
     print(f"  SLSQP and gradient flow succeed or fail on the same guess in {same:.1f} % of trials")
+    print(f"  {load_line(with_machine('opt9_basins', result, before))}")
     return 0
 
 

@@ -15,6 +15,7 @@ import sys
 import time
 
 import numpy as np
+from _machine import load, load_line, with_machine
 from tqdm import tqdm
 
 from simthrow.model.arm import Arm
@@ -41,6 +42,7 @@ def bench(arm_name: str, trials: int, seed: int, procedure: str = "opt9") -> dic
 
 
 def main(argv=None) -> int:
+    before = load()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
@@ -51,12 +53,13 @@ def main(argv=None) -> int:
         return 2
     rows = [bench(name, args.trials, args.seed) for name in ("rr", "rrr", "6r")]
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(json.dumps(with_machine("rsop", rows, before), indent=2))
     else:
         print(f"{'arm':5} {'proc':6} {'trials':>6} {'best [m]':>9} {'success %':>9} {'median ms':>9} {'mean ms':>8}")
         for r in rows:
             print(f"{r['arm']:5} {r['procedure']:6} {r['trials']:6d} {r['best']:9.4f} {r['success_pct']:9.1f} "
                   f"{r['median_ms']:9.2f} {r['mean_ms']:8.2f}")
+        print(load_line(with_machine("rsop", rows, before)))
     return 0
 
 

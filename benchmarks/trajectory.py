@@ -12,6 +12,7 @@ import sys
 import time
 
 import numpy as np
+from _machine import load, load_line, with_machine
 
 from simthrow.model.limits import Limits
 from simthrow.trajectory.throw import plan_throw
@@ -27,6 +28,7 @@ def fastest(fn, repeats: int = 5) -> float:
 
 
 def main(argv=None) -> int:
+    before = load()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=5000)
     ap.add_argument("--json", action="store_true")
@@ -41,11 +43,13 @@ def main(argv=None) -> int:
            "plan_ms": 1e3 * fastest(lambda: plan_throw(q, qd, lim)),
            "sample_ms": 1e3 * fastest(lambda: tr.sample(ts)),
            "check_ms": 1e3 * fastest(lambda: tr.check(lim))}
+    report = with_machine("trajectory", out, before)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps(report, indent=2))
     else:
         print(f"{n} joints: plan {out['plan_ms']:.2f} ms, sample {args.samples} times {out['sample_ms']:.2f} ms, "
               f"check every limit {out['check_ms']:.2f} ms (fastest of 5)")
+        print(f"  {load_line(report)}")
     return 0
 
 

@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 
 import mujoco
+from _machine import load, load_line, with_machine
 
 from simthrow.model.arm import Arm
 from simthrow.pipeline.throw import validate
@@ -49,6 +48,7 @@ def run(arm: Arm, accel: float, jerk: float, repeat: int) -> dict:
 
 
 def main(argv=None) -> int:
+    before = load()
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--arm", action="append", choices=("rr", "rrr", "6r"),
                         help="arm (repeatable; default all three)")
@@ -65,14 +65,12 @@ def main(argv=None) -> int:
         arm = Arm.builtin(name)
         for accel, jerk in limit_sets:
             results.append(run(arm, accel, jerk, args.repeat))
-    report = {"benchmark": "validate", "repeat": max(1, args.repeat),
-              "load_average": [round(x, 2) for x in os.getloadavg()], "mujoco": mujoco.__version__,
-              "machine": platform.machine(), "cpus": os.cpu_count(), "results": results}
+    report = with_machine("validate", results, before, repeat=max(1, args.repeat))
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        print(f"validate (optimise, plan, simulate), fastest of {report['repeat']}, mujoco {mujoco.__version__}, "
-              f"{report['cpus']} CPUs, load {report['load_average'][0]:.2f}")
+        print(f"validate (optimise, plan, simulate), fastest of {report['repeat']}, mujoco {mujoco.__version__}")
+        print(f"  {load_line(report)}")
         print("  arm  accel  jerk   total    optimise  plan     simulate  steps  us/step  landing error")
         for r in results:
             print(f"  {r['arm']:<4} {r['accel']:5g} {r['jerk']:5g}  {r['total_s'] * 1e3:6.0f} ms "
