@@ -1,32 +1,39 @@
 """Drawing the frames of a rendered throw, in this process or in worker processes that render ahead.
 
-A :class:`FrameSet` holds everything a frame needs as plain values: the prepared model (pickled to
-the workers), the camera, the qpos and the decorations (trail segments, ball halo, landing markers)
-and the clock text of every frame. :class:`FramePainter` draws one frame from it: MuJoCo's scene,
-the decorations, then the text overlay. The serial path and every worker run this same code, so a
-parallel render gives the serial render's pixels: llvmpipe (Mesa's CPU rasteriser) and Pillow are
-deterministic for identical input, whatever their thread count.
+A :class:`FrameSet` holds everything the frames need as plain values: the camera, the far plane,
+the qpos, the decorations (trail segments, ball halo, landing markers) and the clock text of every
+frame. A :class:`FramePainter` owns one MuJoCo renderer (one EGL context) for the prepared model
+and draws frame k: MuJoCo's scene, the decorations, then the text overlay. The serial path and
+every worker run this same code on the same model, so a parallel render gives the serial render's
+pixels: llvmpipe (Mesa's CPU rasteriser) and Pillow are deterministic for identical input,
+whatever their thread count (tests/test_render.py compares them pixel for pixel).
 
-Parallel rendering (:func:`iter_frames` with ``workers`` > 1): each worker process has its own
-EGL context and renders the frames ``i, i + W, i + 2 W, ...`` of the distinct frames (interleaved,
-so the frames come back in video order and every worker stays busy to the end); it draws the
-overlay too, and sends the finished RGB frame through a pipe. The parent only receives frames in
-order and hands them to the encoder, which runs in its own ffmpeg process. A worker renders the
-next frame while its previous one waits in the pipe, so the workers render ahead of the encoder.
+Parallel rendering (:class:`FrameSource` with ``workers`` > 1):
+
+- The workers are started when the FrameSource is made, before the caller prepares the frames, so
+  their start-up (Python, imports, the model, an EGL context: about 0.4 s) overlaps that work.
+- Each worker renders the distinct frames ``i, i + W, i + 2 W, ...`` (interleaved rather than in
+  contiguous chunks, so the frames come back in video order and every worker is busy to the end),
+  draws the text on them, and writes the finished RGB frame to its stdout pipe.
+- The calling process only reads the frames in order and hands them to the encoder, which runs in
+  its own ffmpeg process. A worker renders its next frame while the previous one waits in the
+  pipe, so the workers stay ahead of the encoder and the text and encoding are not on the path of
+  a frame's rendering.
+- Workers are ``python -c`` subprocesses that receive the pickled model and FrameSet on stdin.
+  multiprocessing's ``spawn`` and ``forkserver`` would re-import the caller's main script in every
+  worker (so a script without an ``if __name__ == "__main__"`` guard would render recursively),
+  and ``fork`` is unsafe once the calling process owns an EGL display (after any earlier render):
+  the child inherits the display without llvmpipe's threads.
 
 Repeated frames: a frame whose qpos, drawn trail segments and clock text equal the previous
 frame's is drawn by exactly the same calls, so its pixels are the previous frame's; it is not
-rendered again but repeated. This is the hold after the landing (``tail``), a quarter of the
-frames of a typical 1.4 s throw at 30 frame/s.
+rendered again but repeated. This is the hold after the landing (``tail``): a quarter of the
+frames of a 1.4 s throw with the default 0.5 s hold at 30 frame/s.
 
 Threads of llvmpipe: llvmpipe rasterises with ``LP_NUM_THREADS`` threads (default: one per CPU).
-Worker processes already keep the cores busy, so each worker sets ``LP_NUM_THREADS`` to
-``max(1, cpus // workers)`` unless the environment sets it; measured on 2 cores (docs/rendering.md)
-this is as fast as the default and avoids oversubscribing the cores.
-
-Start method: workers are started with ``forkserver`` where it exists (else ``spawn``). ``fork``
-would be faster to start, but a process that already owns an EGL display (any earlier render in the
-same process) cannot be forked safely: the child inherits the display without llvmpipe's threads.
+With W workers each worker gets ``max(1, cpus // W)`` threads unless the environment sets
+``LP_NUM_THREADS``, so W workers do not run W x cpus rasteriser threads on the same cores; the
+measurement behind this choice is in docs/rendering.md.
 """
 
 from __future__ import annotations
