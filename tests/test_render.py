@@ -269,16 +269,16 @@ def throw_frames(rr):
                           simulated_landing=landing + (0.05, 0.0), fps=20, tail=0.5, **SMALL)
 
 
-def draw_all(model, frames, workers):
-    with FrameSource(model, frames.width, frames.height, workers) as source:
+def draw_all(model, frames, workers, **kw):
+    with FrameSource(model, frames.width, frames.height, workers, **kw) as source:
         return np.array([f.copy() for f in source.frames(frames)])
 
 
-@pytest.mark.parametrize("workers", [2, 3])
-def test_worker_processes_draw_the_serial_frames_pixel_for_pixel_in_order(throw_frames, workers):
+@pytest.mark.parametrize("workers, local", [(2, False), (3, False), (2, True)])
+def test_worker_processes_draw_the_serial_frames_pixel_for_pixel_in_order(throw_frames, workers, local):
     model, frames = throw_frames
     serial = draw_all(model, frames, 1)
-    parallel = draw_all(model, frames, workers)
+    parallel = draw_all(model, frames, workers, local=local)
     assert serial.shape == (frames.frames, 120, 160, 3)
     # Not a frozen picture (which any order would reproduce): consecutive flight frames differ.
     assert np.all(np.abs(np.diff(serial[:20].astype(int), axis=0)).sum(axis=(1, 2, 3)) > 0)

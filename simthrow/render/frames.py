@@ -210,18 +210,25 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+LOCAL_SHARE = False
+"""Whether the calling process renders one share of the frames itself (W - 1 worker processes)."""
+
+
 class FrameSource:
     """Draws the frames of FrameSets for one prepared model, in this process (workers = 1) or in
     worker processes started at construction, so they start up while the caller prepares the
     frames. Use as a context manager; the workers stop on exit."""
 
-    def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1):
+    def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1, *,
+                 local: bool = LOCAL_SHARE):
         self.model, self.width, self.height = model, int(width), int(height)
         self.workers = max(1, int(workers))
+        self.local = bool(local) or self.workers == 1
         self._painter = None
         self._procs = []
+        self._used = False
         if self.workers > 1:
-            self._start()
+            self._start(self.workers - 1 if self.local else self.workers)
 
     def __enter__(self):
         return self
@@ -235,24 +242,25 @@ class FrameSource:
         workers (they exit after it); in this process, any number."""
         source = frames.distinct()
         todo = [k for k in range(frames.frames) if source[k] == k]
-        if self.workers == 1:
-            if self._painter is None:
-                self._painter = FramePainter(self.model, self.width, self.height)
-            painter = self._painter
-
-            def draw(k: int) -> np.ndarray:
-                return painter.draw(frames, k)
-        else:
-            if not self._procs:
+        if self.workers > 1:
+            if self._used:
                 raise RenderError("this FrameSource's workers have already drawn their frames")
-            chunks = [todo[i::len(self._procs)] for i in range(len(self._procs))]
-            for proc, chunk in zip(self._procs, chunks):
-                self._send(proc, b"J", pickle.dumps((frames, chunk), protocol=pickle.HIGHEST_PROTOCOL))
-                proc.stdin.close()
-            order = {k: i % len(self._procs) for i, k in enumerate(todo)}
+            self._used = True
+        lanes = self.workers  # lane 0 is this process when it takes a share, the rest are workers
+        offset = 1 if self.local else 0
+        for p, proc in enumerate(self._procs):
+            chunk = todo[p + offset::lanes]
+            self._send(proc, b"J", pickle.dumps((frames, chunk), protocol=pickle.HIGHEST_PROTOCOL))
+            proc.stdin.close()
+        if self.local and self._painter is None:
+            self._painter = FramePainter(self.model, self.width, self.height)
+        lane = {k: n % lanes for n, k in enumerate(todo)}
 
-            def draw(k: int) -> np.ndarray:
-                return self._receive(order[k])
+        def draw(k: int) -> np.ndarray:
+            if self.local and lane[k] == 0:
+                return self._painter.draw(frames, k)
+            return self._receive(lane[k] - offset)
+
         last = None
         for k in range(frames.frames):
             if source[k] == k:
@@ -281,7 +289,7 @@ class FrameSource:
     # forkserver methods re-import the caller's main script in every worker), talking through
     # stdin and stdout with messages of a tag byte, an 8-byte length and the payload.
 
-    def _start(self) -> None:
+    def _start(self, count: int) -> None:
         env = dict(os.environ)
         env.setdefault("LP_NUM_THREADS", str(max(1, default_workers() // self.workers)))
         root = str(Path(__file__).resolve().parents[2])  # the folder holding the simthrow package
@@ -289,7 +297,7 @@ class FrameSource:
         command = [sys.executable, "-c", "from simthrow.render.frames import _worker; _worker()"]
         setup = pickle.dumps((self.model, self.width, self.height), protocol=pickle.HIGHEST_PROTOCOL)
         try:
-            for _ in range(self.workers):
+            for _ in range(count):
                 proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
                 self._procs.append(proc)
                 self._send(proc, b"M", setup)
