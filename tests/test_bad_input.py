@@ -39,6 +39,8 @@ BAD = [
     (["validate", "--arm", "rr", "--video", "x.mp4", "--size", "0x0"], "[1, 4096]"),
     (["validate", "--arm", "rr", "--video", "x.mp4", "--size", "641x480"], "even"),
     (["validate", "--arm", "rr", "--video", "x.mp4", "--camera", "nosuch"], "no camera 'nosuch'"),
+    (["validate", "--arm", "rr", "--video", "x.mp4", "--workers", "0"], ">= 1"),
+    (["validate", "--arm", "rr", "--video", "x.mp4", "--workers", "100000"], "[1, 64]"),
     # models and arms
     (["rsop", "--arm", "nosuch"], "unknown arm 'nosuch'; choose one of rr, rrr, 6r"),
     (["rsop", "--model", "a_folder", "--site", "x"], "is a folder"),

@@ -320,7 +320,7 @@ def test_a_failing_worker_raises_a_render_error_with_its_reason(throw_frames):
         draw_all(model, broken, 2)
 
 
-@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True, 65])
 def test_render_throw_rejects_a_bad_worker_count(rr, tmp_path, workers):
     times, qpos, _ = parabola_rollout(rr)
     with pytest.raises(RenderError, match="workers"):

@@ -63,6 +63,10 @@ DEFAULT_WIDTH = 640
 DEFAULT_HEIGHT = 480
 MAX_SIZE = 4096
 """Largest frame width or height [pixels]."""
+
+MAX_WORKERS = 64
+"""Most rendering processes: each holds a Python interpreter, MuJoCo and an EGL context (a few
+hundred MB with llvmpipe), and more processes than cores only share the same cores."""
 MAX_FPS = 1000.0
 """Largest video frame rate [frames/s] (high-speed cameras film throws at 1000)."""
 MAX_SLOWMO = 1000.0
@@ -187,12 +191,12 @@ def check_camera(model: mujoco.MjModel, name: str) -> None:
 
 
 def check_workers(workers) -> int:
-    """The number of rendering processes: ``workers`` if it is a positive integer, one per CPU if
-    None; RenderError otherwise."""
+    """The number of rendering processes: ``workers`` if it is an integer in [1, MAX_WORKERS], one
+    per CPU if None; RenderError otherwise."""
     if workers is None:
         return default_workers()
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise RenderError(f"render workers must be a positive integer, got {workers!r}")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= MAX_WORKERS:
+        raise RenderError(f"render workers must be an integer in [1, {MAX_WORKERS}], got {workers!r}")
     return int(workers)
 
 
