@@ -7,11 +7,14 @@ state (acceleration limit 10 rad/s^2), the ball rides on the end-effector site u
 then follows the ballistic parabola until it reaches z = 0. Rendering cost does not depend on how
 the qpos was obtained.
 
-The bare loop is the floor of what one process can do with the same pixels: the model copy, camera
-and far plane that render_throw uses (simthrow.render.video.prepare_frames), one renderer made
-before the clock starts, and per frame only the kinematics, ``update_scene`` and ``render`` (no
-trail, markers, text, encoding, and every frame rendered, the held ones included). render_throw's
-time includes everything: worker start-up, its renderers, the frame preparation and the encoding.
+The bare loop is what one process does with a plain ``mujoco.Renderer`` over the same model for the
+same picture: the headlight, camera and far plane that render_throw uses
+(simthrow.render.video.prepare_frames), the model's own off-screen buffer (``bare_fps``; and, for
+comparison, ``bare_exact_buffer_fps`` with the frame-sized buffer that render_throw uses), one
+renderer made before the clock starts, and per frame only the kinematics, ``update_scene`` and
+``render``: no trail, markers, text or encoding, and every frame rendered, the held ones included.
+render_throw's time includes everything: worker start-up, their renderers, the frame preparation
+and the encoding.
 
     python benchmarks/render.py                      # rr arm, 320x240, 640x480, 1280x720
     python benchmarks/render.py --arm 6r --size 640x480 --json
@@ -21,6 +24,7 @@ time includes everything: worker start-up, its renderers, the frame preparation 
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import sys
@@ -150,10 +154,16 @@ def main(argv=None) -> int:
             os.environ["LP_NUM_THREADS"] = str(args.worker_lp_threads)
         for width, height in sizes:
             model, frames = prepare_frames(arm.model, times, qpos, width=width, height=height, **options)
-            bare = bare_loop(model, frames, repeat)
+            exact = bare_loop(model, frames, repeat)
+            own = copy.deepcopy(model)  # the same picture with the model's own off-screen buffer
+            own.vis.global_.offwidth = max(arm.model.vis.global_.offwidth, width)
+            own.vis.global_.offheight = max(arm.model.vis.global_.offheight, height)
+            bare = bare_loop(own, frames, repeat)
             row = {"width": width, "height": height, "frames": frames.frames,
                    "distinct_frames": len(set(frames.distinct().tolist())),
-                   "bare_seconds": round(bare, 3), "bare_fps": round(frames.frames / bare, 2), "render_throw": []}
+                   "offscreen_buffer": [own.vis.global_.offwidth, own.vis.global_.offheight],
+                   "bare_seconds": round(bare, 3), "bare_fps": round(frames.frames / bare, 2),
+                   "bare_exact_buffer_fps": round(frames.frames / exact, 2), "render_throw": []}
             for workers in worker_counts:
                 path = os.path.join(folder, f"throw_{width}x{height}_{workers}.mp4")
                 wall = float("inf")
@@ -180,7 +190,7 @@ def main(argv=None) -> int:
         print(f"  {load_line(report)}")
         for r in results:
             print(f"  {r['width']:>5}x{r['height']:<5} {r['frames']:4d} frames ({r['distinct_frames']} distinct)  "
-                  f"bare renderer {r['bare_fps']:6.1f} frame/s")
+                  f"bare renderer {r['bare_fps']:6.1f} frame/s ({r['bare_exact_buffer_fps']:.1f} with a frame-sized buffer)")
             for w in r["render_throw"]:
                 print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '}  "
                       f"{w['seconds']:6.2f} s  {w['fps']:6.1f} frame/s  {w['speedup_vs_bare']:5.2f}x bare  "

@@ -6,6 +6,7 @@ straight into its free joint's qpos, which is all the renderer looks at.
 """
 
 import argparse
+import copy
 import dataclasses
 import math
 import os
@@ -311,6 +312,22 @@ def test_held_frames_are_repeats_with_the_pixels_of_a_fresh_render(throw_frames)
         assert source[5] == 5 and not np.array_equal(painter.draw(frames, 5), first)
     finally:
         painter.close()
+
+
+def test_the_off_screen_buffer_size_does_not_change_the_pixels(rr, throw_frames):
+    """render_model sizes the buffer to the frame; a large buffer (the model's 1920 x 1080) gives
+    the same frames."""
+    model, frames = throw_frames
+    assert (model.vis.global_.offwidth, model.vis.global_.offheight) == (frames.width, frames.height)
+    large = copy.deepcopy(model)
+    large.vis.global_.offwidth, large.vis.global_.offheight = 1920, 1080
+    exact, big = FramePainter(model, frames.width, frames.height), FramePainter(large, frames.width, frames.height)
+    try:
+        for k in (0, frames.frames // 2, frames.frames - 1):
+            assert np.array_equal(exact.draw(frames, k), big.draw(frames, k))
+    finally:
+        exact.close()
+        big.close()
 
 
 def test_a_failing_worker_raises_a_render_error_with_its_reason(throw_frames):

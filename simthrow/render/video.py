@@ -298,11 +298,16 @@ def _check_rollout(model: mujoco.MjModel, times, qpos):
 
 
 def render_model(model: mujoco.MjModel, width: int, height: int) -> mujoco.MjModel:
-    """The copy of ``model`` that renders a video: a brighter headlight and an off-screen buffer at
-    least width x height [pixels]; the far plane is set later, from the fitted camera."""
+    """The copy of ``model`` that renders a video: a brighter headlight and an off-screen buffer of
+    exactly width x height [pixels]; the far plane is set later, from the fitted camera.
+
+    The buffer size does not change the pixels (MuJoCo renders into a viewport of the frame's size
+    at the buffer's corner; tests/test_render.py compares the two), but llvmpipe clears and
+    resolves the whole multisampled buffer every frame, so a 1920 x 1080 buffer for a 640 x 480
+    frame costs time for nothing."""
     model = copy.deepcopy(model)
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
-    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    model.vis.global_.offwidth = int(width)
+    model.vis.global_.offheight = int(height)
     model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT
     model.vis.headlight.diffuse[:] = HEADLIGHT_DIFFUSE
     return model
