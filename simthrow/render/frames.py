@@ -41,9 +41,11 @@ from __future__ import annotations
 import math
 import os
 import pickle
+import queue
 import struct
 import subprocess
 import sys
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -226,6 +228,7 @@ class FrameSource:
         self.local = bool(local) or self.workers == 1
         self._painter = None
         self._procs = []
+        self._senders = []
         self._used = False
         if self.workers > 1:
             self._start(self.workers - 1 if self.local else self.workers)
@@ -248,10 +251,10 @@ class FrameSource:
             self._used = True
         lanes = self.workers  # lane 0 is this process when it takes a share, the rest are workers
         offset = 1 if self.local else 0
-        for p, proc in enumerate(self._procs):
+        for p, sender in enumerate(self._senders):
             chunk = todo[p + offset::lanes]
-            self._send(proc, b"J", pickle.dumps((frames, chunk), protocol=pickle.HIGHEST_PROTOCOL))
-            proc.stdin.close()
+            sender.put((b"J", pickle.dumps((frames, chunk), protocol=pickle.HIGHEST_PROTOCOL)))
+            sender.put(None)  # end of input: the worker exits after its chunk
         if self.local and self._painter is None:
             self._painter = FramePainter(self.model, self.width, self.height)
         lane = {k: n % lanes for n, k in enumerate(todo)}
@@ -271,19 +274,22 @@ class FrameSource:
         if self._painter is not None:
             self._painter.close()
             self._painter = None
+        for sender in self._senders:
+            sender.put(None)
         for proc in self._procs:
-            for stream in (proc.stdin, proc.stdout):
-                try:
-                    stream.close()
-                except OSError:
-                    pass
+            try:
+                proc.stdout.close()  # a worker still writing frames gets a broken pipe and exits
+            except OSError:
+                pass
         for proc in self._procs:
             try:
                 proc.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
-        self._procs = []
+        for sender in self._senders:
+            sender.join()
+        self._procs, self._senders = [], []
 
     # Worker processes: ``python -c`` running :func:`_worker` (not multiprocessing, whose spawn and
     # forkserver methods re-import the caller's main script in every worker), talking through
@@ -294,22 +300,20 @@ class FrameSource:
         env.setdefault("LP_NUM_THREADS", str(max(1, default_workers() // self.workers)))
         root = str(Path(__file__).resolve().parents[2])  # the folder holding the simthrow package
         env["PYTHONPATH"] = os.pathsep.join([root] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
-        command = [sys.executable, "-c", "from simthrow.render.frames import _worker; _worker()"]
+        command = [sys.executable, "-c", _WORKER_MAIN.format(package=str(Path(root) / "simthrow"))]
         setup = pickle.dumps((self.model, self.width, self.height), protocol=pickle.HIGHEST_PROTOCOL)
         try:
             for _ in range(count):
                 proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
                 self._procs.append(proc)
-                self._send(proc, b"M", setup)
+                # A thread writes to the worker's stdin: the pipe holds 64 kB, so writing the model
+                # here would wait until the worker has started Python and reads it.
+                sender = _Sender(proc.stdin)
+                self._senders.append(sender)
+                sender.put((b"M", setup))
         except BaseException:
             self.close()
             raise
-
-    def _send(self, proc, tag: bytes, payload: bytes) -> None:
-        try:
-            _write_message(proc.stdin, tag, payload)
-        except (BrokenPipeError, OSError):
-            raise RenderError(self._stopped(proc)) from None
 
     def _receive(self, i: int) -> np.ndarray:
         proc = self._procs[i]
@@ -327,6 +331,45 @@ class FrameSource:
         except subprocess.TimeoutExpired:
             code = None
         return f"a rendering worker stopped unexpectedly (exit code {code})"
+
+
+_WORKER_MAIN = """
+import os, sys, types
+os.environ.setdefault("MUJOCO_GL", "egl")
+package = types.ModuleType("simthrow")
+package.__path__ = [{package!r}]
+sys.modules["simthrow"] = package
+from simthrow.render.frames import _worker
+_worker()
+"""
+"""A worker's program. The simthrow package is registered without running its __init__, which
+imports the whole library (numba, scipy, the solvers: about 0.5 s on a quiet core, more on a
+busy one); a worker needs only simthrow.render and simthrow.errors."""
+
+
+class _Sender(threading.Thread):
+    """Writes queued (tag, payload) messages to a worker's stdin in order; None closes it."""
+
+    def __init__(self, stream):
+        super().__init__(daemon=True)
+        self.stream = stream
+        self.queue = queue.SimpleQueue()
+        self.start()
+
+    def put(self, message) -> None:
+        self.queue.put(message)
+
+    def run(self) -> None:
+        try:
+            while (message := self.queue.get()) is not None:
+                _write_message(self.stream, *message)
+        except OSError:
+            pass  # the worker is gone; reading its output reports it
+        finally:
+            try:
+                self.stream.close()
+            except OSError:
+                pass
 
 
 _HEADER = struct.Struct("<cQ")
@@ -350,33 +393,33 @@ def _read_message(stream) -> tuple[bytes, bytes]:
 
 def _worker() -> None:
     """A rendering worker: read the model (b"M") and then (FrameSet, frame indices) (b"J") on stdin,
-    write each frame's RGB bytes (b"F") to stdout, or one error line (b"E")."""
+    write each frame's RGB bytes (b"F") to stdout, or one error line (b"E"); then exit at once
+    (os._exit: the output is flushed, and tearing down MuJoCo, EGL and Python would only delay the
+    caller, which waits for its workers)."""
     out = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)  # anything printed (MuJoCo warnings) goes to stderr, not into the frame stream
-    painter = None
+    code = 0
     try:
         tag, payload = _read_message(sys.stdin.buffer)
-        if tag != b"M":
-            return
-        model, width, height = pickle.loads(payload)
-        painter = FramePainter(model, width, height)
-        tag, payload = _read_message(sys.stdin.buffer)
-        if tag != b"J":
-            return
-        frames, chunk = pickle.loads(payload)
-        for k in chunk:
-            _write_message(out, b"F", np.ascontiguousarray(painter.draw(frames, k)))
+        if tag == b"M":
+            model, width, height = pickle.loads(payload)
+            painter = FramePainter(model, width, height)
+            tag, payload = _read_message(sys.stdin.buffer)
+            if tag == b"J":
+                frames, chunk = pickle.loads(payload)
+                for k in chunk:
+                    _write_message(out, b"F", np.ascontiguousarray(painter.draw(frames, k)))
     except (BrokenPipeError, KeyboardInterrupt):
-        pass  # the parent stopped reading
-    except Exception as exc:  # noqa: BLE001  (reported to the parent, which raises RenderError)
+        code = 1  # the caller stopped reading
+    except Exception as exc:  # noqa: BLE001  (reported to the caller, which raises RenderError)
+        code = 1
         try:
             _write_message(out, b"E", " ".join(f"rendering failed: {type(exc).__name__}: {exc}".split()).encode())
         except OSError:
             pass
-    finally:
-        if painter is not None:
-            painter.close()
-        try:
-            out.close()
-        except OSError:
-            pass
+    try:
+        out.close()
+    except OSError:
+        pass
+    sys.stderr.flush()
+    os._exit(code)
