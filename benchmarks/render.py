@@ -41,6 +41,7 @@ from _machine import load, load_line, with_machine
 from simthrow.flight.vacuum import G, flight_time, landing_point
 from simthrow.model.arm import Arm
 from simthrow.model.limits import Limits
+from simthrow.model.scene import build_scene
 from simthrow.render.camera import CameraView
 from simthrow.render.frames import default_workers
 from simthrow.render.video import prepare_frames, render_throw
@@ -59,7 +60,7 @@ RELEASE_STATES = {
 def kinematic_throw(arm: Arm, q_release, qdot_release, accel: float = 10.0, dt: float = 1e-3):
     """(times (T,), qpos (T, nq), release_time, landing (x, y)) of a throw of ``arm``'s model: arm
     on its trajectory, ball on the site until release, then on the parabola down to z = 0."""
-    model = arm.model
+    model = build_scene(arm).model
     limits = Limits(q_min=arm.limits.q_min, q_max=arm.limits.q_max, velocity=arm.limits.velocity,
                     accel=np.full(arm.n, accel), jerk=None)
     traj = plan_throw(q_release, qdot_release, limits)
@@ -143,21 +144,22 @@ def main(argv=None) -> int:
 
     arm = Arm.builtin(args.arm)
     times, qpos, t_release, landing = kinematic_throw(arm, *RELEASE_STATES[args.arm])
+    scene = build_scene(arm).model
     options = {"release_time": t_release, "planned_landing": landing, "simulated_landing": landing,
                "overlay": [f"arm {args.arm}"], "fps": args.fps, "slowmo": args.slowmo}
     results = []
     with tempfile.TemporaryDirectory() as folder:
         # Warm-up: imports, font loading and this process's first EGL context are not measured.
-        render_throw(arm.model, times[:2], qpos[:2], os.path.join(folder, "warmup.mp4"), width=64, height=48,
+        render_throw(scene, times[:2], qpos[:2], os.path.join(folder, "warmup.mp4"), width=64, height=48,
                      tail=0, workers=1)
         if args.worker_lp_threads is not None:  # read by the workers; this process's llvmpipe is set up
             os.environ["LP_NUM_THREADS"] = str(args.worker_lp_threads)
         for width, height in sizes:
-            model, frames = prepare_frames(arm.model, times, qpos, width=width, height=height, **options)
+            model, frames = prepare_frames(scene, times, qpos, width=width, height=height, **options)
             exact = bare_loop(model, frames, repeat)
             own = copy.deepcopy(model)  # the same picture with the model's own off-screen buffer
-            own.vis.global_.offwidth = max(arm.model.vis.global_.offwidth, width)
-            own.vis.global_.offheight = max(arm.model.vis.global_.offheight, height)
+            own.vis.global_.offwidth = max(scene.vis.global_.offwidth, width)
+            own.vis.global_.offheight = max(scene.vis.global_.offheight, height)
             bare = bare_loop(own, frames, repeat)
             row = {"width": width, "height": height, "frames": frames.frames,
                    "distinct_frames": len(set(frames.distinct().tolist())),
@@ -169,7 +171,7 @@ def main(argv=None) -> int:
                 wall = float("inf")
                 for _ in range(repeat):
                     start = time.perf_counter()
-                    info = render_throw(arm.model, times, qpos, path, width=width, height=height, workers=workers,
+                    info = render_throw(scene, times, qpos, path, width=width, height=height, workers=workers,
                                         **options)
                     wall = min(wall, time.perf_counter() - start)
                 row["render_throw"].append({"workers": workers, "seconds": round(wall, 3),
