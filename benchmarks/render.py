@@ -14,7 +14,9 @@ comparison, ``bare_exact_buffer_fps`` with the frame-sized buffer that render_th
 renderer made before the clock starts, and per frame only the kinematics, ``update_scene`` and
 ``render``: no trail, markers, text or encoding, and every frame rendered, the held ones included.
 render_throw's time includes everything: worker start-up, their renderers, the frame preparation
-and the encoding.
+and the encoding. CPU time per frame (this process, its threads and its finished children: the
+workers and ffmpeg) is printed beside each speed: on a busy machine it shows what the work costs
+when the wall time does not.
 
     python benchmarks/render.py                      # rr arm, 320x240, 640x480, 1280x720
     python benchmarks/render.py --arm 6r --size 640x480 --json
@@ -27,6 +29,7 @@ import argparse
 import copy
 import json
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -98,18 +101,25 @@ def parse_size(text: str):
     return int(w), int(h)
 
 
-def bare_loop(model, frames, repeat: int) -> float:
-    """Fastest wall time [s] of ``repeat`` bare renders of every frame of ``frames``."""
+def cpu_seconds() -> float:
+    """CPU time [s] of this process and of its finished children (workers, ffmpeg), all threads."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def bare_loop(model, frames, repeat: int) -> tuple[float, float]:
+    """(fastest wall time [s], its CPU time [s]) of ``repeat`` bare renders of every frame of
+    ``frames``."""
     model.vis.map.zfar = frames.zfar
     camera = frames.camera.to_mjv() if isinstance(frames.camera, CameraView) else frames.camera
     data = mujoco.MjData(model)
-    best = float("inf")
+    best, cpu = float("inf"), float("nan")
     with mujoco.Renderer(model, frames.height, frames.width) as renderer:
         renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = frames.shadows
         renderer.update_scene(data, camera)
         renderer.render()  # first frame: shader compilation
         for _ in range(max(1, repeat)):
-            start = time.perf_counter()
+            start, c0 = time.perf_counter(), cpu_seconds()
             for q in frames.qpos:
                 data.qpos[:] = q
                 mujoco.mj_kinematics(model, data)
@@ -117,8 +127,10 @@ def bare_loop(model, frames, repeat: int) -> float:
                 mujoco.mj_camlight(model, data)
                 renderer.update_scene(data, camera)
                 renderer.render()
-            best = min(best, time.perf_counter() - start)
-    return best
+            wall = time.perf_counter() - start
+            if wall < best:
+                best, cpu = wall, cpu_seconds() - c0
+    return best, cpu
 
 
 def main(argv=None) -> int:
@@ -156,27 +168,30 @@ def main(argv=None) -> int:
             os.environ["LP_NUM_THREADS"] = str(args.worker_lp_threads)
         for width, height in sizes:
             model, frames = prepare_frames(scene, times, qpos, width=width, height=height, **options)
-            exact = bare_loop(model, frames, repeat)
+            exact, _ = bare_loop(model, frames, repeat)
             own = copy.deepcopy(model)  # the same picture with the model's own off-screen buffer
             own.vis.global_.offwidth = max(scene.vis.global_.offwidth, width)
             own.vis.global_.offheight = max(scene.vis.global_.offheight, height)
-            bare = bare_loop(own, frames, repeat)
+            bare, bare_cpu = bare_loop(own, frames, repeat)
             row = {"width": width, "height": height, "frames": frames.frames,
                    "distinct_frames": len(set(frames.distinct().tolist())),
                    "offscreen_buffer": [own.vis.global_.offwidth, own.vis.global_.offheight],
                    "bare_seconds": round(bare, 3), "bare_fps": round(frames.frames / bare, 2),
+                   "bare_cpu_ms_per_frame": round(1e3 * bare_cpu / frames.frames, 1),
                    "bare_exact_buffer_fps": round(frames.frames / exact, 2), "render_throw": []}
             for workers in worker_counts:
                 path = os.path.join(folder, f"throw_{width}x{height}_{workers}.mp4")
-                wall = float("inf")
+                wall, cpu = float("inf"), float("nan")
                 for _ in range(repeat):
-                    start = time.perf_counter()
+                    start, c0 = time.perf_counter(), cpu_seconds()
                     info = render_throw(scene, times, qpos, path, width=width, height=height, workers=workers,
                                         **options)
-                    wall = min(wall, time.perf_counter() - start)
+                    if time.perf_counter() - start < wall:
+                        wall, cpu = time.perf_counter() - start, cpu_seconds() - c0
                 row["render_throw"].append({"workers": workers, "seconds": round(wall, 3),
                                             "fps": round(info.frames / wall, 2),
                                             "speedup_vs_bare": round(bare / wall, 3),
+                                            "cpu_ms_per_frame": round(1e3 * cpu / info.frames, 1),
                                             "realtime_factor": round(info.duration / wall, 3),
                                             "bytes": os.path.getsize(path)})
             results.append(row)
@@ -192,11 +207,12 @@ def main(argv=None) -> int:
         print(f"  {load_line(report)}")
         for r in results:
             print(f"  {r['width']:>5}x{r['height']:<5} {r['frames']:4d} frames ({r['distinct_frames']} distinct)  "
-                  f"bare renderer {r['bare_fps']:6.1f} frame/s ({r['bare_exact_buffer_fps']:.1f} with a frame-sized buffer)")
+                  f"bare renderer {r['bare_fps']:6.1f} frame/s ({r['bare_exact_buffer_fps']:.1f} with a frame-sized "
+                  f"buffer), {r['bare_cpu_ms_per_frame']:.0f} ms CPU per frame")
             for w in r["render_throw"]:
                 print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '}  "
                       f"{w['seconds']:6.2f} s  {w['fps']:6.1f} frame/s  {w['speedup_vs_bare']:5.2f}x bare  "
-                      f"({w['realtime_factor']:.2f}x real time)")
+                      f"({w['realtime_factor']:.2f}x real time), {w['cpu_ms_per_frame']:.0f} ms CPU per frame")
     return 0
 
 
