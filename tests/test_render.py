@@ -330,11 +330,12 @@ def test_the_off_screen_buffer_size_does_not_change_the_pixels(rr, throw_frames)
         big.close()
 
 
-def test_a_failing_worker_raises_a_render_error_with_its_reason(throw_frames):
+@pytest.mark.parametrize("local", [False, True])
+def test_a_failing_worker_raises_a_render_error_with_its_reason(throw_frames, local):
     model, frames = throw_frames
     broken = dataclasses.replace(frames, camera="no_such_camera")
     with pytest.raises(RenderError, match="no_such_camera"):
-        draw_all(model, broken, 2)
+        draw_all(model, broken, 2, local=local)
 
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, True, 65])

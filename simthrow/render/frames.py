@@ -8,17 +8,17 @@ every worker run this same code on the same model, so a parallel render gives th
 pixels: llvmpipe (Mesa's CPU rasteriser) and Pillow are deterministic for identical input,
 whatever their thread count (tests/test_render.py compares them pixel for pixel).
 
-Parallel rendering (:class:`FrameSource` with ``workers`` > 1):
+Parallel rendering (:class:`FrameSource` with ``workers`` W > 1): W lanes, the calling process
+and W - 1 worker processes (:data:`LOCAL_SHARE`).
 
 - The workers are started when the FrameSource is made, before the caller prepares the frames, so
   their start-up (Python, imports, the model, an EGL context: about 0.4 s) overlaps that work.
-- Each worker renders the distinct frames ``i, i + W, i + 2 W, ...`` (interleaved rather than in
-  contiguous chunks, so the frames come back in video order and every worker is busy to the end),
-  draws the text on them, and writes the finished RGB frame to its stdout pipe.
-- The calling process only reads the frames in order and hands them to the encoder, which runs in
-  its own ffmpeg process. A worker renders its next frame while the previous one waits in the
-  pipe, so the workers stay ahead of the encoder and the text and encoding are not on the path of
-  a frame's rendering.
+- Lane i renders the distinct frames ``i, i + W, i + 2 W, ...`` (interleaved rather than in
+  contiguous chunks, so the frames come back in video order and every lane is busy to the end)
+  and draws the text on them; a worker writes each finished RGB frame to its stdout pipe.
+- The calling process takes the frames in order and hands them to the encoder, which runs in its
+  own ffmpeg process. A worker renders its next frame while the previous one waits in the pipe,
+  so the workers stay ahead of the encoder, and the encoding runs beside the rendering.
 - Workers are ``python -c`` subprocesses that receive the pickled model and FrameSet on stdin.
   multiprocessing's ``spawn`` and ``forkserver`` would re-import the caller's main script in every
   worker (so a script without an ``if __name__ == "__main__"`` guard would render recursively),
@@ -212,8 +212,11 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-LOCAL_SHARE = False
-"""Whether the calling process renders one share of the frames itself (W - 1 worker processes)."""
+LOCAL_SHARE = True
+"""The calling process renders one share of the frames itself, beside W - 1 worker processes: it
+needs an EGL context anyway, and each worker it does not start saves about 0.5 s of CPU (Python,
+imports, the pickled model, an EGL context, llvmpipe's shader compilation), measured at 4.5 s of CPU
+instead of 4.75 s for the 6R throw of benchmarks/render.py at 640 x 480 with two lanes."""
 
 
 class FrameSource:
@@ -261,7 +264,10 @@ class FrameSource:
 
         def draw(k: int) -> np.ndarray:
             if self.local and lane[k] == 0:
-                return self._painter.draw(frames, k)
+                try:
+                    return self._painter.draw(frames, k)
+                except Exception as exc:  # noqa: BLE001  (as a worker reports it)
+                    raise RenderError(_failure(exc)) from exc
             return self._receive(lane[k] - offset)
 
         last = None
@@ -372,6 +378,10 @@ class _Sender(threading.Thread):
                 pass
 
 
+def _failure(exc: BaseException) -> str:
+    return " ".join(f"rendering failed: {type(exc).__name__}: {exc}".split())
+
+
 _HEADER = struct.Struct("<cQ")
 
 
@@ -414,7 +424,7 @@ def _worker() -> None:
     except Exception as exc:  # noqa: BLE001  (reported to the caller, which raises RenderError)
         code = 1
         try:
-            _write_message(out, b"E", " ".join(f"rendering failed: {type(exc).__name__}: {exc}".split()).encode())
+            _write_message(out, b"E", _failure(exc).encode())
         except OSError:
             pass
     try:
