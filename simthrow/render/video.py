@@ -98,7 +98,7 @@ class RenderInfo:
     length [s] (frames / fps); sim_start, sim_end: simulated time span shown [s]; slowmo: video time
     per simulated time; tail: hold after the last sample [s of video]; camera: the free camera used,
     or the model camera's name; render_seconds: wall time of rendering and encoding [s]; workers:
-    rendering processes (1: rendered in the calling process).
+    rendering processes, the calling one included (1: rendered in the calling process alone).
     """
 
     path: Path
@@ -359,10 +359,11 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     the landing points; [] for none); fps: video frame rate [1/s]; width, height [pixels]; slowmo:
     video seconds per simulated second (1 = real time, 4 = four times slower); camera: a model
     camera's name, or None for the automatic free camera; tail: hold of the final state [s of video];
-    workers: rendering processes (None: one per CPU; 1 renders in this process, without starting
-    any); progress: a tqdm bar on stderr while the frames are rendered.
+    workers: rendering processes, this one included (None: one per CPU; 1 renders in this process
+    without starting any other); progress: a tqdm bar on stderr while the frames are rendered.
 
-    With several workers the frames are rendered in parallel and streamed to the encoder in order
+    With several workers the frames are rendered in parallel, this process and workers - 1 worker
+    processes each taking every workers-th distinct frame, and streamed to the encoder in order
     (:mod:`simthrow.render.frames`); the pixels are the same as with ``workers=1``.
 
     The file is written to a temporary file in the same folder and renamed into place, so an
