@@ -42,8 +42,8 @@ def add_video_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--camera", metavar="NAME",
                        help="a camera of the model (default: a camera fitted to the arm and the flight)")
     group.add_argument("--workers", type=int_at_least(1), metavar="N",
-                       help=f"render the frames in N processes, this one included (default: one per CPU, {default_workers()} here; "
-                       "1 renders in this process)")
+                       help="render the frames in N processes, this one included "
+                       f"(default: one per CPU, {default_workers()} here; 1 renders in this process)")
     group.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                        help="a progress bar on stderr while the video renders (default: when stderr is a terminal)")
 
