@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 
 import numpy as np
+from _machine import load, load_line, with_machine
 from tqdm import tqdm
 
 from simthrow.model.arm import Arm
@@ -43,6 +43,7 @@ def bench(arm_name: str, trials: int, seed: int, procedure: str = "opt9", local:
 
 
 def main(argv=None) -> int:
+    before = load()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
@@ -53,17 +54,15 @@ def main(argv=None) -> int:
         print("rsop.py: error: --trials must be >= 1", file=sys.stderr)
         return 2
     locals_ = ("sqp", "slsqp") if args.local == "both" else (args.local,)
-    load_before = os.getloadavg()
     rows = [bench(name, args.trials, args.seed, local=loc) for name in ("rr", "rrr", "6r") for loc in locals_]
-    load_after = os.getloadavg()
     if args.json:
-        print(json.dumps({"loadavg_before": load_before, "loadavg_after": load_after, "rows": rows}, indent=2))
+        print(json.dumps(with_machine("rsop", rows, before), indent=2))
     else:
         print(f"{'arm':5} {'proc':6} {'local':6} {'trials':>6} {'best [m]':>9} {'success %':>9} {'median ms':>9} {'mean ms':>8}")
         for r in rows:
             print(f"{r['arm']:5} {r['procedure']:6} {r['local']:6} {r['trials']:6d} {r['best']:9.4f} {r['success_pct']:9.1f} "
                   f"{r['median_ms']:9.3f} {r['mean_ms']:8.3f}")
-        print(f"load average before {load_before[0]:.2f}, after {load_after[0]:.2f}")
+        print(load_line(with_machine("rsop", rows, before)))
     return 0
 
 
