@@ -210,8 +210,9 @@ class ThrowScene:
     arm: the arm it was built from (limits, name); model: the compiled scene, with the timestep
     [s] and integrator simulated; spec: the MjSpec it was compiled from (None for a scene made from
     a compiled model); chain: the arm's chain in ``model`` (same joints and addresses as the arm's);
-    ball: where the ball and its grip are; motors: the chain's motors; fluid: the medium, or None for
-    vacuum.
+    ball: where the ball and its grip are; motors: the chain's motors (None when the chain is driven
+    by the model's own position servos instead, which only the position controller of
+    :mod:`simthrow.simulate.control` uses); fluid: the medium, or None for vacuum.
     """
 
     arm: Arm
@@ -219,7 +220,7 @@ class ThrowScene:
     spec: mujoco.MjSpec | None
     chain: SerialChain
     ball: BallScene
-    motors: ChainMotors
+    motors: ChainMotors | None
     fluid: Fluid | None = None
 
     @property
@@ -323,8 +324,28 @@ def _finish(arm: Arm, model: mujoco.MjModel, spec, fluid) -> ThrowScene:
             or not np.array_equal(chain.dof_adr, arm.chain.dof_adr)):
         raise ModelError(f"making arm {arm.name!r} a throwing scene changed its chain")
     ball = find_ball(model, chain)
-    return ThrowScene(arm=arm, model=model, spec=spec, chain=chain, ball=ball,
-                      motors=chain_motors(model, chain), fluid=fluid)
+    try:
+        motors = chain_motors(model, chain)
+    except ModelError:
+        if not _all_position_servos(model, chain):
+            raise
+        motors = None  # the model's own position servos: simthrow.simulate.control drives them
+    return ThrowScene(arm=arm, model=model, spec=spec, chain=chain, ball=ball, motors=motors, fluid=fluid)
+
+
+def _all_position_servos(model: mujoco.MjModel, chain: SerialChain) -> bool:
+    """Every chain joint driven by exactly one MuJoCo position actuator (fixed gain kp, bias
+    ``-kp q - kv qd``)."""
+    from simthrow.model.motors import joint_actuators
+
+    acts = joint_actuators(model, chain)
+    return all(len(a) == 1 for a in acts) and all(
+        model.actuator_dyntype[a[0]] == mujoco.mjtDyn.mjDYN_NONE
+        and model.actuator_gaintype[a[0]] == mujoco.mjtGain.mjGAIN_FIXED
+        and model.actuator_biastype[a[0]] == mujoco.mjtBias.mjBIAS_AFFINE
+        and model.actuator_gainprm[a[0], 0] > 0
+        and abs(model.actuator_biasprm[a[0], 1] + model.actuator_gainprm[a[0], 0]) <= 1e-12 * model.actuator_gainprm[a[0], 0]
+        and model.actuator_biasprm[a[0], 0] == 0.0 for a in acts)
 
 
 def _kinematics0(model) -> mujoco.MjData:

@@ -22,6 +22,11 @@ Fields and defaults
   scene. None takes the drag model's ball, or the study's point mass in vacuum; a ball that differs
   from the drag model's is refused.
 - ``video``: :class:`VideoOptions`, or None for no video.
+- ``release``: the gripper's timing (:class:`simthrow.simulate.release.ReleaseTiming`: latency,
+  jitter, compensation); the default lets go exactly at the planned instant. A jitter is drawn from
+  ``seed``.
+- ``controller``: None for simthrow's computed torque, or the robot's own interface
+  (:class:`simthrow.simulate.control.PositionControl`: stream rate, servo, correction).
 """
 
 from __future__ import annotations
@@ -33,6 +38,8 @@ from pathlib import Path
 from simthrow.errors import InputError
 from simthrow.flight import POINT, VACUUM, Ball, DragFlight, FlightModel
 from simthrow.model.limits import LimitOverrides
+from simthrow.simulate.control import PositionControl
+from simthrow.simulate.release import ReleaseTiming
 from simthrow.simulate.rollout import INTEGRATORS, Gains
 
 DEFAULT_TOLERANCE = 1e-3
@@ -55,7 +62,8 @@ tenths of a second. At 0.5 s the first version simulated a 4.4 m landing error a
 class VideoOptions:
     """A video of the simulated throw: path (.mp4 or .gif), fps [frames/s], width and height
     [pixels], slowmo (video seconds per simulated second), camera (a model camera, or None for the
-    fitted free camera). Checked by the renderer before any simulation."""
+    fitted free camera), workers (rendering processes, None for one per CPU), progress (a progress
+    bar on stderr while it renders). Checked by the renderer before any simulation."""
 
     path: Path
     fps: float = 30.0
@@ -63,6 +71,8 @@ class VideoOptions:
     height: int = 480
     slowmo: float = 1.0
     camera: str | None = None
+    workers: int | None = None
+    progress: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "path", Path(self.path))
@@ -81,9 +91,19 @@ class ThrowConfig:
     tolerance: float = DEFAULT_TOLERANCE
     flight: FlightModel = VACUUM
     video: VideoOptions | None = None
+    release: ReleaseTiming = field(default_factory=ReleaseTiming)
+    controller: PositionControl | None = None
     ball: Ball | None = None
 
     def __post_init__(self):
+        if not isinstance(self.release, ReleaseTiming):
+            raise InputError("release must be a ReleaseTiming")
+        if self.controller is not None and not isinstance(self.controller, PositionControl):
+            raise InputError("controller must be None (computed torque) or a PositionControl")
+        if (self.controller is not None and self.controller.correction == "release-on-state"
+                and not self.release.ideal):
+            raise InputError("release on the measured state models a gripper that opens at the trigger: "
+                             "it does not combine with a release latency or jitter")
         if not isinstance(self.limits, LimitOverrides):
             raise InputError("limits must be a LimitOverrides")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
