@@ -82,6 +82,9 @@ def add_parser(sub) -> None:
                    help="trials per procedure (default 1000, as in the study)")
     r.add_argument("--procedures", type=procedure_list, metavar="LIST", default=list(PROCEDURES),
                    help="comma-separated procedures (default opt1,...,opt11)")
+    r.add_argument("--bounds", choices=("model", "study"), default="model",
+                   help="joint ranges: the model's (default) or +-360 deg on every joint (the study's "
+                   "RSOP table, if its Table 5 ranges were for the KTOP only)")
     add_local_option(r)
     add_run_options(r)
     r.set_defaults(run=run_rsop)
@@ -162,7 +165,7 @@ def run_rsop(args) -> int:
     kw = run_settings(args)
     arm, prob = _arm_problem(args)
     table = rsop_table(prob, trials=args.trials, procedures=args.procedures, seed=args.seed, name=arm.name,
-                       local=args.local, **kw)
+                       local=args.local, bounds=args.bounds, **kw)
     written = report.write_rsop_table(args.out, table) if args.out else []
     return _emit(args, table, report.rsop_table_rows(table).markdown(), written)
 

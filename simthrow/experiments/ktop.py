@@ -32,7 +32,8 @@ class SweepRow:
     accel [rad/s^2]; best, average, average_guess [m] as in the RSOP table; rsop_guess [m]: distance
     of one local KTOP solve started from the RSOP optimum (rsop_guess_feasible: whether it ended
     within the limits; if not, the distance is 0); success_pct: % of trials within 5 % of best;
-    time_ms: mean time per optimisation (guess included), time_ms_median its median.
+    time_ms: mean time per optimisation (guess included), time_ms_median its median;
+    average_guess_objective [m]: the mean Eq. 12 value at the guesses (negative apex heights included).
     """
 
     accel: float
@@ -47,6 +48,7 @@ class SweepRow:
     iterations: float
     infeasible: int
     trials: int
+    average_guess_objective: float = float("nan")
 
 
 @dataclass(frozen=True)

@@ -23,10 +23,25 @@ from simthrow.experiments.trials import BatchMeasures, measure, procedure_number
 STUDY_TRIALS = 1000
 """Trials per procedure in the study."""
 
+STUDY_RSOP_RANGE = 2.0 * np.pi
+"""+-360 deg [rad] on every joint: the bounds the study's RSOP table may have used (its narrower
+Table 5 ranges are titled "KTOP analysis joint bounds"); ``bounds="study"`` applies them."""
+
+BOUNDS = ("model", "study")
+
+
+def study_bounds(problem: ThrowProblem) -> ThrowProblem:
+    """The problem with +-360 deg on every joint (the speed limits unchanged)."""
+    ones = np.ones(problem.n)
+    return problem.variant(limits=problem.limits.with_(q_min=-STUDY_RSOP_RANGE * ones,
+                                                       q_max=STUDY_RSOP_RANGE * ones))
+
 
 @dataclass(frozen=True)
 class ProcedureRow:
-    """One row of the RSOP table; distances [m], times [ms] (mean over trials, measured in the worker)."""
+    """One row of the RSOP table; distances [m], times [ms] (mean over trials, measured in the worker).
+    average_guess_objective [m]: the mean at the guesses of the procedure's own objective (Eq. 11 or
+    Eq. 12, negative apex heights included) next to average_guess, the mean Eq. 11 distance."""
 
     procedure: str
     best: float
@@ -38,6 +53,7 @@ class ProcedureRow:
     iterations: float
     infeasible: int
     trials: int
+    average_guess_objective: float = float("nan")
 
     @classmethod
     def from_measures(cls, procedure: str, m: BatchMeasures) -> "ProcedureRow":
@@ -56,6 +72,7 @@ class RsopTable:
     wall_time_s: float
     rows: tuple
     local: str = DEFAULT_LOCAL
+    bounds: str = "model"
 
     def row(self, procedure: str) -> ProcedureRow:
         key = check_procedure(procedure)
@@ -67,24 +84,30 @@ class RsopTable:
     def to_dict(self) -> dict:
         return {"experiment": "rsop_table", "arm": self.arm, "trials": self.trials, "seed": self.seed,
                 "jobs": self.jobs, "backend": self.backend, "wall_time_s": self.wall_time_s,
-                "local": self.local,
+                "local": self.local, "bounds": self.bounds,
                 "time_statistic": "mean over trials, per optimisation, guess generation included",
                 "rows": [jsonable(r) for r in self.rows]}
 
 
 def rsop_table(arm: Arm | ThrowProblem, *, trials: int = STUDY_TRIALS, procedures=None, seed: int = 0,
                jobs: int | None = None, backend: str = "loky", scheduler: str | None = None,
-               progress: bool = False, name: str | None = None, local: str = DEFAULT_LOCAL) -> RsopTable:
+               progress: bool = False, name: str | None = None, local: str = DEFAULT_LOCAL,
+               bounds: str = "model") -> RsopTable:
     """Run ``trials`` trials of each procedure (default all of Opt1..Opt11) on an arm's RSOP.
 
     arm: an :class:`Arm` (its RSOP with the model's limits) or a ready RSOP :class:`ThrowProblem`.
     jobs: worker processes (default: all CPUs). progress: tqdm bar on stderr. local: the local
     solver, "sqp" (compiled) or "slsqp" (scipy's, which the documented tables were first made with).
+    bounds: "model" (the problem's joint ranges) or "study" (+-360 deg on every joint).
     """
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
     problem = problem_for(arm, "rsop") if isinstance(arm, Arm) else arm
     name = name or (arm.name if isinstance(arm, Arm) else "arm")
+    if bounds not in BOUNDS:
+        raise ValueError(f"bounds must be one of {', '.join(BOUNDS)}, got {bounds!r}")
+    if bounds == "study":
+        problem = study_bounds(problem)
     procs = [check_procedure(p) for p in (procedures or PROCEDURES)]
     local = check_local(local)
     jobs = jobs or default_jobs()
@@ -100,4 +123,4 @@ def rsop_table(arm: Arm | ThrowProblem, *, trials: int = STUDY_TRIALS, procedure
         parts = [o for t, o in zip(tasks, outcomes) if t[1] == p]
         rows.append(ProcedureRow.from_measures(p, measure(np.concatenate(parts))))
     return RsopTable(arm=name, trials=trials, seed=seed, jobs=jobs, backend=backend, wall_time_s=wall,
-                     rows=tuple(rows), local=local)
+                     rows=tuple(rows), local=local, bounds=bounds)
