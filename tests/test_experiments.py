@@ -16,6 +16,7 @@ from simthrow.experiments.ktop import ktop_sweep
 from simthrow.experiments.pendulum import pendulum_arm, pendulum_curves
 from simthrow.experiments.rsop import rsop_table
 from simthrow.experiments.trials import measure
+from simthrow.optimize.solve import problem_for
 
 TIMING_FIELDS = {"time_ms", "time_ms_median"}
 
@@ -104,6 +105,30 @@ def test_rsop_rows_reach_the_known_optimum_and_measure_consistently(rrr_table):
         assert r.best == pytest.approx(4.2265, abs=1e-4)  # every procedure finds it at least once
         assert 0 <= r.average_guess <= r.average <= r.best
         assert 0 <= r.success_pct <= 100 and r.time_ms > 0 and r.trials == 100
+
+
+def test_average_guess_of_the_own_objective(rrr_table):
+    """Eq. 11 procedures: their objective at a guess is its distance; Eq. 12 ones: the same where the
+    guess lands and a negative apex height where it does not, so never more than the distance."""
+    for p in ("opt1", "opt3"):
+        r = rrr_table.row(p)
+        assert r.average_guess_objective == pytest.approx(r.average_guess, rel=1e-12)
+    for p in ("opt2", "opt4"):
+        r = rrr_table.row(p)
+        assert r.average_guess_objective < r.average_guess  # some random guesses never land
+
+
+def test_study_bounds_open_every_joint_to_360_degrees(arms):
+    from simthrow.experiments.rsop import study_bounds
+
+    table = rsop_table(arms["rr"], trials=6, procedures=["opt9"], jobs=1, bounds="study")
+    assert table.bounds == "study" and table.to_dict()["bounds"] == "study"
+    prob = study_bounds(problem_for(arms["rr"], "rsop"))
+    np.testing.assert_allclose(prob.lower[:2], -2 * np.pi)
+    np.testing.assert_allclose(prob.upper[:2], 2 * np.pi)
+    np.testing.assert_array_equal(prob.upper[2:], arms["rr"].limits.velocity)
+    with pytest.raises(ValueError, match="bounds"):
+        rsop_table(arms["rr"], trials=2, procedures=["opt9"], jobs=1, bounds="wide")
 
 
 def test_success_counts_trials_within_five_percent_of_the_best():
