@@ -14,21 +14,30 @@ with nx = 2n <= 14 here (release states of an n-joint arm). Each iteration
    It starts from the unconstrained minimiser -B^-1 g and adds the most violated constraint at a
    time, dropping constraints whose multiplier would turn negative, so it needs no feasible start
    point and ends with the multipliers. For problems this small the projected quantities
-   z = H n+ and r = N* n+ are recomputed from B^-1 and the active rows N every step (a q x q
-   Cholesky factorisation, q <= nx): a few thousand flops, simpler than updating factors.
+   z = H n+ and r = N* n+ come from B^-1 and the active rows N through the Cholesky factor of
+   N' B^-1 N (q x q, q <= nx), which grows by one row per added constraint and is refactored when
+   one is dropped: a few hundred flops per step, far less than SLSQP's Python-level overhead.
    Where a constraint is violated at x (an Eq. 13 start below the landing plane, say) and its
    linearisation may be inconsistent, the QP gets one more variable delta in [0, 1] as in Kraft's
    SLSQP: violated rows become c (1 - delta) + J d >= 0 and rho delta^2 / 2 is added, so d = 0,
    delta = 1 is always feasible and delta -> 0 when the linearisation can be met.
-2. steps along d with a backtracking line search on the L1 merit F + sum mu_j max(0, -c_j),
-   the weights mu_j updated as Powell's max(|lambda_j|, (mu_j + |lambda_j|) / 2); iterates are
-   clipped into the bounds (the step already respects them, the clip only removes rounding).
+2. steps along d with SLSQP's line search on the L1 merit F + sum mu_j max(0, -c_j), the
+   weights mu_j updated as Powell's max(|lambda_j|, (mu_j + |lambda_j|) / 2): accept when the
+   merit falls by a tenth of the predicted decrease, else cut the step by the minimiser of the
+   quadratic model (by at least 0.1), at most ten times, then take the last point anyway (which
+   lets the iterates cross the jump of Eq. 12 at the grazing edge, as SLSQP's do). Iterates are
+   clipped into the bounds (the step already respects them; the clip only removes rounding).
 3. updates B by Powell's damped BFGS formula with the gradient of the Lagrangian
    F - lambda.c, which keeps B positive definite (the QP needs it) even where the curvature
-   along the step is negative; B starts as the identity, as in SLSQP.
+   along the step is negative; B starts as the identity, as in SLSQP. B restarts from the
+   identity (at most MAX_RESETS times) where SLSQP would stop: when the QP fails (B
+   ill-conditioned) or returns an ascent direction of the merit. With ``jump_restart`` it also
+   restarts after a step taken without sufficient decrease (see docs/solvers.md for why the
+   study's procedures run without it).
 
-It stops when the QP step is negligible (|d| <= xtol, the predicted change |g.d| <= ftol) or a full
-step changes F by less than ftol, in both cases with every constraint met within ctol.
+It stops when the QP step is negligible (|d| <= xtol, or the predicted change |g.d| <= ftol) or a
+step changes F by less than ftol or moves x by less than xtol, in each case with every constraint
+met within ctol.
 
 The problem enters through one evaluation kernel, :func:`evaluate_vacuum` ``(x, params) -> (f, g,
 c, J)`` (objective to maximise, its gradient (nx,), constraints (m,), their Jacobian (m, nx)), for
@@ -39,8 +48,9 @@ local solve then falls back to SLSQP). The loop calls the kernel by name rather 
 argument: numba cannot cache a function that receives another compiled function together with
 tuple arguments, and without the cache every process would compile the loop again (~15 s). Another
 objective (a flight model with drag) plugs in as a branch of the kernel chosen by a flag in
-``params`` (flags[0] is already the objective code), with the same (f, g, c, J) contract. Status codes: 0 converged, 1 iteration limit,
-2 line search failed, 3 QP infeasible or singular.
+``params`` (flags[0] is already the objective code), with the same (f, g, c, J) contract.
+
+Status codes: 0 converged, 1 iteration limit, 2 no descent direction, 3 QP infeasible or singular.
 """
 
 from __future__ import annotations
@@ -55,8 +65,8 @@ from simthrow.optimize._kernels import release_state_loops, vacuum_objective_of_
 CONVERGED, MAXITER, LINESEARCH, QP_FAILED = 0, 1, 2, 3
 MAX_RESETS = 10
 """Restarts of the quasi-Newton matrix from the identity after a failed QP or an ascent direction."""
-STATUS_TEXT = {CONVERGED: "converged", MAXITER: "iteration limit", LINESEARCH: "line search failed",
-               QP_FAILED: "QP infeasible"}
+STATUS_TEXT = {CONVERGED: "converged", MAXITER: "iteration limit", LINESEARCH: "no descent direction",
+               QP_FAILED: "QP infeasible or singular"}
 
 
 # --- the KTOP displacement (a numba twin of simthrow.model.limits.displacement_and_derivative) ---------
