@@ -63,7 +63,9 @@ def test_user_chain_gives_the_same_answers_as_the_builtin_arm(user_rr, capsys):
         mine = run_json(capsys, argv + ["--model", str(user_rr), "--json"])
         ref = run_json(capsys, argv + ["--arm", "rr", "--json"])
         assert mine["distance"] == pytest.approx(ref["distance"], rel=1e-9)
-        np.testing.assert_allclose(mine["landing"], ref["landing"], atol=1e-9)
+        # The planar RR's problem is symmetric under (q, qdot) -> (-q, -qdot): the optimum throws to
+        # +x or its mirror to -x, and rounding in the two chains' kinematics may pick either one.
+        np.testing.assert_allclose(np.abs(mine["landing"]), np.abs(ref["landing"]), atol=1e-9)
         assert mine["joint_names"] == ["shoulder", "elbow"]
 
 
@@ -168,7 +170,8 @@ def test_a_model_with_its_own_ball_but_no_motors_gets_motors(tmp_path, capsys):
     ref = run_json(capsys, ["validate", "--arm", "rr", "--json"])
     assert obj["landing_error"] < 1e-3
     # the same throw to within micrometres (the XML round trip rounds some numbers)
-    np.testing.assert_allclose(obj["simulated"]["landing"], ref["simulated"]["landing"], atol=2e-5)
+    # (up to the RR's mirror symmetry, see test_user_chain_gives_the_same_answers_as_the_builtin_arm)
+    np.testing.assert_allclose(np.abs(obj["simulated"]["landing"]), np.abs(ref["simulated"]["landing"]), atol=2e-5)
 
 
 def test_a_users_own_ball_and_grip_are_validated_as_they_are(capsys):

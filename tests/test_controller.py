@@ -140,9 +140,20 @@ def test_computed_torque_swaps_in_motors_on_a_copy_and_says_which(throws):
     from simthrow.simulate.dynamics import rollout_torques
 
     tq = rollout_torques(motors, r)
-    # the commanded torques pay for the joint damping of 200 N m s/rad on the big joints
+    # The commanded torques pay for the joint damping of 200 N m s/rad on the big joints: the same
+    # trajectory on an undamped copy of the arm needs damping x speed less at every step.
+    from simthrow.model.arm import Arm
+
+    spec = motors.spec.copy()
+    for joint in spec.joints:
+        joint.damping = [0.0, 0.0, 0.0]
+    undamped = Arm(name=motors.name, model=spec.compile(), chain=motors.chain, limits=motors.limits, spec=spec)
+    r0 = simulate(undamped, traj)
     damping = motors.model.dof_damping[motors.chain.dof_adr]
-    assert np.all(tq.peak_torque[:3] >= 0.9 * damping[:3] * np.abs(r.qd[:, :3]).max(axis=0))
+    assert damping[:3].min() == 200.0
+    paid = r.joint_torque[: r.release_index] - r0.joint_torque[: r.release_index]
+    np.testing.assert_allclose(paid[:, :3], damping[:3] * r.qd[: r.release_index, :3], rtol=0.02, atol=0.5)
+    assert tq.peak_torque.shape == (motors.n,)
 
 
 def test_bad_controller_settings_are_refused():
