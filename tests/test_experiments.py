@@ -16,6 +16,7 @@ from simthrow.experiments.ktop import ktop_sweep
 from simthrow.experiments.pendulum import pendulum_arm, pendulum_curves
 from simthrow.experiments.rsop import rsop_table
 from simthrow.experiments.trials import measure
+from simthrow.optimize.solve import problem_for
 
 TIMING_FIELDS = {"time_ms", "time_ms_median"}
 
@@ -106,6 +107,30 @@ def test_rsop_rows_reach_the_known_optimum_and_measure_consistently(rrr_table):
         assert 0 <= r.success_pct <= 100 and r.time_ms > 0 and r.trials == 100
 
 
+def test_average_guess_of_the_own_objective(rrr_table):
+    """Eq. 11 procedures: their objective at a guess is its distance; Eq. 12 ones: the same where the
+    guess lands and a negative apex height where it does not, so never more than the distance."""
+    for p in ("opt1", "opt3"):
+        r = rrr_table.row(p)
+        assert r.average_guess_objective == pytest.approx(r.average_guess, rel=1e-12)
+    for p in ("opt2", "opt4"):
+        r = rrr_table.row(p)
+        assert r.average_guess_objective < r.average_guess  # some random guesses never land
+
+
+def test_study_bounds_open_every_joint_to_360_degrees(arms):
+    from simthrow.experiments.rsop import study_bounds
+
+    table = rsop_table(arms["rr"], trials=6, procedures=["opt9"], jobs=1, bounds="study")
+    assert table.bounds == "study" and table.to_dict()["bounds"] == "study"
+    prob = study_bounds(problem_for(arms["rr"], "rsop"))
+    np.testing.assert_allclose(prob.lower[:2], -2 * np.pi)
+    np.testing.assert_allclose(prob.upper[:2], 2 * np.pi)
+    np.testing.assert_array_equal(prob.upper[2:], arms["rr"].limits.velocity)
+    with pytest.raises(ValueError, match="bounds"):
+        rsop_table(arms["rr"], trials=2, procedures=["opt9"], jobs=1, bounds="wide")
+
+
 def test_success_counts_trials_within_five_percent_of_the_best():
     outcomes = np.array([[10.0, 1, 0.001, 5, 1, 1], [9.6, 1, 0.001, 5, 1, 1],
                          [9.4, 1, 0.001, 5, 1, 1], [12.0, 1, 0.001, 5, 1, 0]])  # last: infeasible
@@ -187,6 +212,19 @@ def test_experiment_rsop_json(capsys):
         assert key in obj["rows"][0]
 
 
+def test_experiment_rsop_with_either_local_solver(capsys):
+    """--local picks the local solver; the same trials reach the same optimum with either, and the
+    JSON says which ran."""
+    best = {}
+    for local in ("sqp", "slsqp"):
+        assert main(["experiment", "rsop", "--arm", "rr", "--trials", "20", "--procedures", "opt9",
+                     "--jobs", "1", "--local", local, "--json"]) == 0
+        obj = json.loads(capsys.readouterr().out)
+        assert obj["local"] == local
+        best[local] = obj["rows"][0]["best"]
+    assert best["sqp"] == pytest.approx(best["slsqp"], rel=1e-6)
+
+
 def test_experiment_ktop_and_pendulum_write_outputs(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["experiment", "ktop", "--arm", "rr", "--trials", "3", "--accels", "10,1", "--jerk", "20",
@@ -222,6 +260,7 @@ def test_experiment_all_writes_the_results_page(tmp_path, capsys):
     (["experiment", "compare", "--arm", "rr", "--best-of", "2.5"], "whole numbers"),
     (["experiment", "all"], "needs --out"),
     (["experiment"], "required"),
+    (["experiment", "rsop", "--arm", "rr", "--local", "ipopt"], "invalid choice: 'ipopt'"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(capsys, argv, message):
     assert main(argv) == 2
