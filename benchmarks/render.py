@@ -144,6 +144,8 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", action="append", type=int, metavar="N",
                         help=f"render_throw's rendering processes (repeatable; default 1 and {default_workers()}, "
                         "all CPUs)")
+    parser.add_argument("--parallel", action="append", choices=("threads", "processes"),
+                        help="how several workers render (repeatable; default threads and processes)")
     parser.add_argument("--worker-lp-threads", type=int, metavar="T",
                         help="LP_NUM_THREADS (llvmpipe's rasteriser threads) of the worker processes "
                         "(default: CPUs // workers); this process keeps its own")
@@ -152,6 +154,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     sizes = args.size or [(320, 240), (640, 480), (1280, 720)]
     worker_counts = args.workers or sorted({1, default_workers()})
+    modes = args.parallel or ["threads", "processes"]
+    settings = [(w, "serial" if w == 1 else mode) for w in worker_counts for mode in (["serial"] if w == 1 else modes)]
     repeat = max(1, args.repeat)
 
     arm = Arm.builtin(args.arm)
@@ -179,16 +183,16 @@ def main(argv=None) -> int:
                    "bare_seconds": round(bare, 3), "bare_fps": round(frames.frames / bare, 2),
                    "bare_cpu_ms_per_frame": round(1e3 * bare_cpu / frames.frames, 1),
                    "bare_exact_buffer_fps": round(frames.frames / exact, 2), "render_throw": []}
-            for workers in worker_counts:
-                path = os.path.join(folder, f"throw_{width}x{height}_{workers}.mp4")
+            for workers, mode in settings:
+                path = os.path.join(folder, f"throw_{width}x{height}_{workers}_{mode}.mp4")
                 wall, cpu = float("inf"), float("nan")
                 for _ in range(repeat):
                     start, c0 = time.perf_counter(), cpu_seconds()
                     info = render_throw(scene, times, qpos, path, width=width, height=height, workers=workers,
-                                        **options)
+                                        parallel="threads" if mode == "serial" else mode, **options)
                     if time.perf_counter() - start < wall:
                         wall, cpu = time.perf_counter() - start, cpu_seconds() - c0
-                row["render_throw"].append({"workers": workers, "seconds": round(wall, 3),
+                row["render_throw"].append({"workers": workers, "parallel": mode, "seconds": round(wall, 3),
                                             "fps": round(info.frames / wall, 2),
                                             "speedup_vs_bare": round(bare / wall, 3),
                                             "cpu_ms_per_frame": round(1e3 * cpu / info.frames, 1),
@@ -210,7 +214,7 @@ def main(argv=None) -> int:
                   f"bare renderer {r['bare_fps']:6.1f} frame/s ({r['bare_exact_buffer_fps']:.1f} with a frame-sized "
                   f"buffer), {r['bare_cpu_ms_per_frame']:.0f} ms CPU per frame")
             for w in r["render_throw"]:
-                print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '}  "
+                print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '} ({w['parallel']:9s})  "
                       f"{w['seconds']:6.2f} s  {w['fps']:6.1f} frame/s  {w['speedup_vs_bare']:5.2f}x bare  "
                       f"({w['realtime_factor']:.2f}x real time), {w['cpu_ms_per_frame']:.0f} ms CPU per frame")
     return 0

@@ -212,6 +212,10 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+PARALLEL = ("threads", "processes")
+"""How several lanes render: threads of this process, each with its own renderer and EGL context
+(MuJoCo's bindings release the GIL while they render), or worker processes."""
+
 LOCAL_SHARE = True
 """The calling process renders one share of the frames itself, beside W - 1 worker processes: it
 needs an EGL context anyway, and each worker it does not start saves about 0.5 s of CPU (Python,
@@ -225,15 +229,21 @@ class FrameSource:
     frames. Use as a context manager; the workers stop on exit."""
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1, *,
-                 local: bool = LOCAL_SHARE):
+                 parallel: str = "threads", local: bool = LOCAL_SHARE):
+        if parallel not in PARALLEL:
+            raise RenderError(f"parallel must be one of {', '.join(PARALLEL)}, got {parallel!r}")
         self.model, self.width, self.height = model, int(width), int(height)
         self.workers = max(1, int(workers))
-        self.local = bool(local) or self.workers == 1
+        self.parallel = parallel
+        self.local = (bool(local) and parallel == "processes") or self.workers == 1
         self._painter = None
         self._procs = []
         self._senders = []
+        self._threads = []
         self._used = False
-        if self.workers > 1:
+        if self.workers > 1 and parallel == "threads":
+            self._threads = [_ThreadLane(model, self.width, self.height) for _ in range(self.workers)]
+        elif self.workers > 1:
             self._start(self.workers - 1 if self.local else self.workers)
 
     def __enter__(self):
@@ -253,6 +263,16 @@ class FrameSource:
                 raise RenderError("this FrameSource's workers have already drawn their frames")
             self._used = True
         lanes = self.workers  # lane 0 is this process when it takes a share, the rest are workers
+        lane = {k: n % lanes for n, k in enumerate(todo)}
+        if self._threads:
+            for i, thread in enumerate(self._threads):
+                thread.jobs.put((frames, todo[i::lanes]))
+            last = None
+            for k in range(frames.frames):
+                if source[k] == k:
+                    last = self._threads[lane[k]].take()
+                yield last
+            return
         offset = 1 if self.local else 0
         for p, sender in enumerate(self._senders):
             chunk = todo[p + offset::lanes]
@@ -260,13 +280,12 @@ class FrameSource:
             sender.put(None)  # end of input: the worker exits after its chunk
         if self.local and self._painter is None:
             self._painter = FramePainter(self.model, self.width, self.height)
-        lane = {k: n % lanes for n, k in enumerate(todo)}
 
         def draw(k: int) -> np.ndarray:
             if self.local and lane[k] == 0:
                 try:
                     return self._painter.draw(frames, k)
-                except Exception as exc:  # noqa: BLE001  (as a worker reports it)
+                except Exception as exc:
                     raise RenderError(_failure(exc)) from exc
             return self._receive(lane[k] - offset)
 
@@ -280,6 +299,9 @@ class FrameSource:
         if self._painter is not None:
             self._painter.close()
             self._painter = None
+        for thread in self._threads:
+            thread.stop()
+        self._threads = []
         for sender in self._senders:
             sender.put(None)
         for proc in self._procs:
@@ -353,6 +375,62 @@ imports the whole library (numba, scipy, the solvers: about 0.5 s on a quiet cor
 busy one); a worker needs only simthrow.render and simthrow.errors."""
 
 
+class _ThreadLane(threading.Thread):
+    """A lane in this process: makes its renderer at once, then draws the frame indices it is given
+    into a short queue (two frames ahead of the reader)."""
+
+    def __init__(self, model, width: int, height: int):
+        super().__init__(daemon=True)
+        self.model, self.width, self.height = model, width, height
+        self.jobs = queue.SimpleQueue()
+        self.out = queue.Queue(maxsize=2)
+        self._halt = threading.Event()
+        self.start()
+
+    def run(self) -> None:
+        painter = None
+        try:
+            painter = FramePainter(self.model, self.width, self.height)
+            job = self.jobs.get()
+            if job is None:
+                return
+            frames, chunk = job
+            for k in chunk:
+                if self._halt.is_set():
+                    return
+                self._put((b"F", painter.draw(frames, k)))
+        except Exception as exc:
+            self._put((b"E", _failure(exc)))
+        finally:
+            if painter is not None:
+                painter.close()
+
+    def _put(self, item) -> None:
+        while not self._halt.is_set():
+            try:
+                self.out.put(item, timeout=0.1)
+                return
+            except queue.Full:
+                pass
+
+    def take(self) -> np.ndarray:
+        while True:
+            try:
+                tag, value = self.out.get(timeout=0.5)
+                break
+            except queue.Empty:
+                if not self.is_alive() and self.out.empty():
+                    raise RenderError("a rendering thread stopped unexpectedly") from None
+        if tag == b"E":
+            raise RenderError(value)
+        return value
+
+    def stop(self) -> None:
+        self._halt.set()
+        self.jobs.put(None)
+        self.join()
+
+
 class _Sender(threading.Thread):
     """Writes queued (tag, payload) messages to a worker's stdin in order; None closes it."""
 
@@ -421,7 +499,7 @@ def _worker() -> None:
                     _write_message(out, b"F", np.ascontiguousarray(painter.draw(frames, k)))
     except (BrokenPipeError, KeyboardInterrupt):
         code = 1  # the caller stopped reading
-    except Exception as exc:  # noqa: BLE001  (reported to the caller, which raises RenderError)
+    except Exception as exc:
         code = 1
         try:
             _write_message(out, b"E", _failure(exc).encode())

@@ -48,6 +48,7 @@ from simthrow.render.frames import (
     PLANNED_RGBA,
     SIMULATED_RGBA,
     TRAIL_RGBA,
+    PARALLEL,
     FrameSet,
     FrameSource,
     default_workers,
@@ -349,7 +350,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
                  fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
                  slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5,
-                 workers: int | None = None, progress: bool = False) -> RenderInfo:
+                 workers: int | None = None, parallel: str = "threads", progress: bool = False) -> RenderInfo:
     """Render a rollout to a video file and return what was written.
 
     model: the model simulated; times: (T,) [s], strictly increasing; qpos: (T, nq) full model qpos
@@ -360,11 +361,13 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     video seconds per simulated second (1 = real time, 4 = four times slower); camera: a model
     camera's name, or None for the automatic free camera; tail: hold of the final state [s of video];
     workers: rendering processes, this one included (None: one per CPU; 1 renders in this process
-    without starting any other); progress: a tqdm bar on stderr while the frames are rendered.
+    without starting any other); parallel: how several workers render, "threads" (threads of this
+    process, each with its own renderer) or "processes" (this process and workers - 1 worker
+    processes); progress: a tqdm bar on stderr while the frames are rendered.
 
-    With several workers the frames are rendered in parallel, this process and workers - 1 worker
-    processes each taking every workers-th distinct frame, and streamed to the encoder in order
-    (:mod:`simthrow.render.frames`); the pixels are the same as with ``workers=1``.
+    With several workers the frames are rendered in parallel, each lane taking every workers-th
+    distinct frame, and streamed to the encoder in order (:mod:`simthrow.render.frames`); the
+    pixels are the same as with ``workers=1``.
 
     The file is written to a temporary file in the same folder and renamed into place, so an
     interrupted render never leaves a half-written video at ``path``. The model is not modified
@@ -375,6 +378,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     times, qpos, ball, planned, simulated = _check_inputs(model, times, qpos, ball_body, release_time,
                                                           planned_landing, simulated_landing, camera)
     workers = check_workers(workers)
+    if parallel not in PARALLEL:
+        raise RenderError(f"parallel must be one of {', '.join(PARALLEL)}, got {parallel!r}")
     model = render_model(model, width, height)
     start = time.perf_counter()
     n_frames = frame_count(float(times[-1] - times[0]), fps, slowmo, tail)
@@ -382,7 +387,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     bar = None
     try:
         # Workers start now and load the model while this process prepares the frames.
-        with FrameSource(model, width, height, min(workers, n_frames)) as source:
+        with FrameSource(model, width, height, min(workers, n_frames), parallel=parallel) as source:
             frames, camera_used = _frame_set(model, times, qpos, ball, release_time=release_time,
                                              planned=planned, simulated=simulated, overlay=overlay, fps=fps,
                                              width=width, height=height, slowmo=slowmo, tail=tail, camera=camera)
