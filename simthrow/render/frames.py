@@ -1,4 +1,4 @@
-"""Drawing the frames of a rendered throw, in this process or in worker processes that render ahead.
+"""Drawing the frames of a rendered throw, in one lane or in several that render ahead in parallel.
 
 A :class:`FrameSet` holds everything the frames need as plain values: the camera, the far plane,
 the qpos, the decorations (trail segments, ball halo, landing markers) and the clock text of every
@@ -8,22 +8,26 @@ every worker run this same code on the same model, so a parallel render gives th
 pixels: llvmpipe (Mesa's CPU rasteriser) and Pillow are deterministic for identical input,
 whatever their thread count (tests/test_render.py compares them pixel for pixel).
 
-Parallel rendering (:class:`FrameSource` with ``workers`` W > 1): W lanes, the calling process
-and W - 1 worker processes (:data:`LOCAL_SHARE`).
+Parallel rendering (:class:`FrameSource` with ``workers`` W > 1): W lanes, each with its own
+renderer and EGL context, taking the distinct frames ``i, i + W, i + 2 W, ...`` (interleaved
+rather than in contiguous chunks, so the frames come back in video order and every lane is busy
+to the end) and drawing the text on them. The caller takes the frames in order and hands them to
+the encoder, which runs in its own ffmpeg process; each lane renders ahead of it.
 
-- The workers are started when the FrameSource is made, before the caller prepares the frames, so
-  their start-up (Python, imports, the model, an EGL context: about 0.4 s) overlaps that work.
-- Lane i renders the distinct frames ``i, i + W, i + 2 W, ...`` (interleaved rather than in
-  contiguous chunks, so the frames come back in video order and every lane is busy to the end)
-  and draws the text on them; a worker writes each finished RGB frame to its stdout pipe.
-- The calling process takes the frames in order and hands them to the encoder, which runs in its
-  own ffmpeg process. A worker renders its next frame while the previous one waits in the pipe,
-  so the workers stay ahead of the encoder, and the encoding runs beside the rendering.
-- Workers are ``python -c`` subprocesses that receive the pickled model and FrameSet on stdin.
-  multiprocessing's ``spawn`` and ``forkserver`` would re-import the caller's main script in every
-  worker (so a script without an ``if __name__ == "__main__"`` guard would render recursively),
-  and ``fork`` is unsafe once the calling process owns an EGL display (after any earlier render):
-  the child inherits the display without llvmpipe's threads.
+- ``parallel="threads"`` (the default): the lanes are threads of the calling process. MuJoCo's
+  bindings release the GIL while they render, so the lanes overlap; they share the model and
+  need no start-up beyond their EGL contexts. Measured on 2 cores at load 1.4 to 1.9: two lanes
+  drew the 6R throw of benchmarks/render.py 1.08 to 1.14 times as fast as one, for the same CPU.
+- ``parallel="processes"``: the lanes are worker processes (and, with :data:`LOCAL_SHARE`, the
+  calling process). They are started when the FrameSource is made, before the caller prepares
+  the frames, so their start-up (Python, imports, the pickled model, an EGL context: about 0.5 s
+  of CPU each) overlaps that work; each writes its finished RGB frames to its stdout pipe.
+  Workers are ``python -c`` subprocesses that receive the model and the FrameSet on stdin:
+  multiprocessing's ``spawn`` and ``forkserver`` would re-import the caller's main script in
+  every worker (so a script without an ``if __name__ == "__main__"`` guard would render
+  recursively), and ``fork`` is unsafe once the calling process owns an EGL display (after any
+  earlier render): the child inherits the display without llvmpipe's threads. On 2 cores they
+  were 1.03 to 1.05 times as fast as one lane: the start-up eats most of the gain.
 
 Repeated frames: a frame whose qpos, drawn trail segments and clock text equal the previous
 frame's is drawn by exactly the same calls, so its pixels are the previous frame's; it is not
@@ -31,9 +35,10 @@ rendered again but repeated. This is the hold after the landing (``tail``): a qu
 frames of a 1.4 s throw with the default 0.5 s hold at 30 frame/s.
 
 Threads of llvmpipe: llvmpipe rasterises with ``LP_NUM_THREADS`` threads (default: one per CPU).
-With W workers each worker gets ``max(1, cpus // W)`` threads unless the environment sets
+With W worker processes each gets ``max(1, cpus // W)`` threads unless the environment sets
 ``LP_NUM_THREADS``, so W workers do not run W x cpus rasteriser threads on the same cores; the
-measurement behind this choice is in docs/rendering.md.
+measurement behind this choice is in docs/rendering.md. Thread lanes share the calling process's
+llvmpipe, whose thread count is fixed when its first EGL context is made.
 """
 
 from __future__ import annotations
@@ -216,11 +221,12 @@ PARALLEL = ("threads", "processes")
 """How several lanes render: threads of this process, each with its own renderer and EGL context
 (MuJoCo's bindings release the GIL while they render), or worker processes."""
 
-LOCAL_SHARE = True
-"""The calling process renders one share of the frames itself, beside W - 1 worker processes: it
-needs an EGL context anyway, and each worker it does not start saves about 0.5 s of CPU (Python,
-imports, the pickled model, an EGL context, llvmpipe's shader compilation), measured at 4.5 s of CPU
-instead of 4.75 s for the 6R throw of benchmarks/render.py at 640 x 480 with two lanes."""
+LOCAL_SHARE = False
+"""With processes, whether the calling process renders one lane itself beside W - 1 workers. It
+saves one worker's start-up (about 0.5 s of CPU: 4.3 s instead of 4.5 s for the 6R throw of
+benchmarks/render.py at 640 x 480 with two lanes), but in two runs at load 1.4 to 1.9 it took
+longer (2.6 to 2.9 s against 2.3 to 2.5 s): the calling process then renders, receives and
+encodes on the same thread. Off by default."""
 
 
 class FrameSource:
