@@ -230,9 +230,10 @@ encodes on the same thread. Off by default."""
 
 
 class FrameSource:
-    """Draws the frames of FrameSets for one prepared model, in this process (workers = 1) or in
-    worker processes started at construction, so they start up while the caller prepares the
-    frames. Use as a context manager; the workers stop on exit."""
+    """Draws the frames of a FrameSet for one prepared model: in the calling thread (workers = 1),
+    or in ``workers`` lanes, threads of this process or worker processes (``parallel``), started
+    at construction so that they start up while the caller prepares the frames. Use as a context
+    manager; the lanes stop on exit."""
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1, *,
                  parallel: str = "threads", local: bool = LOCAL_SHARE):
@@ -268,7 +269,7 @@ class FrameSource:
             if self._used:
                 raise RenderError("this FrameSource's workers have already drawn their frames")
             self._used = True
-        lanes = self.workers  # lane 0 is this process when it takes a share, the rest are workers
+        lanes = self.workers  # with local processes, lane 0 is this process
         lane = {k: n % lanes for n, k in enumerate(todo)}
         if self._threads:
             for i, thread in enumerate(self._threads):
