@@ -17,7 +17,9 @@ the encoder, which runs in its own ffmpeg process; each lane renders ahead of it
 - ``parallel="threads"`` (the default): the lanes are threads of the calling process. MuJoCo's
   bindings release the GIL while they render, so the lanes overlap; they share the model and
   need no start-up beyond their EGL contexts. Measured on 2 cores at load 1.4 to 1.9: two lanes
-  drew the 6R throw of benchmarks/render.py 1.08 to 1.14 times as fast as one, for the same CPU.
+  drew the frames of the 6R throw of benchmarks/render.py 1.08 to 1.14 times as fast as one, for
+  the same CPU; with the encoding beside them, whole videos were not faster than with one lane
+  (docs/rendering.md, Speed).
 - ``parallel="processes"``: the lanes are worker processes (and, with :data:`LOCAL_SHARE`, the
   calling process). They are started when the FrameSource is made, before the caller prepares
   the frames, so their start-up (Python, imports, the pickled model, an EGL context: about 0.5 s
