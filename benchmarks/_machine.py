@@ -57,6 +57,13 @@ def with_machine(benchmark: str, results, load_before: list[float], **settings) 
             "load_after": load(), "results": results}
 
 
+def stamp(load_before) -> dict:
+    """The machine and the load before (as given, from :func:`load` or ``os.getloadavg()``) and
+    after (now), to merge into a benchmark's own JSON object."""
+    return {"machine": machine(), "load_before": [round(float(x), 2) for x in load_before],
+            "load_after": load()}
+
+
 def load_line(report: dict) -> str:
     """One line for the text output: CPUs and the load before and after."""
     m = report["machine"]

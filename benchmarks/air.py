@@ -13,6 +13,8 @@ import json
 import os
 import time
 
+from _machine import load, stamp
+
 from simthrow.flight import VACUUM, DragFlight, ball_named
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import optimize
@@ -43,6 +45,7 @@ def bench(arm_name: str, ball: str, repeat: int, accel: float) -> list:
 
 
 def main() -> None:
+    before = load()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arm", action="append", help="arm (repeatable; default rr, rrr, 6r)")
     ap.add_argument("--ball", default="tennis")
@@ -50,7 +53,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     results = [r for name in (args.arm or ["rr", "rrr", "6r"]) for r in bench(name, args.ball, args.repeat, args.accel)]
-    print(json.dumps({"benchmark": "air", "repeat": args.repeat, "loadavg": os.getloadavg(), "results": results},
+    print(json.dumps({"benchmark": "air", "repeat": args.repeat, "loadavg": os.getloadavg(), "results": results,
+                      **stamp(before)},
                      indent=2))
 
 

@@ -18,6 +18,8 @@ import os
 
 import numpy as np
 
+from _machine import load, stamp
+
 import simthrow.pipeline.throw as throw
 from simthrow.flight import DragFlight, ball_named
 from simthrow.model.arm import Arm
@@ -28,6 +30,7 @@ TIMESTEPS = (1e-3, 5e-4, 2.5e-4)
 
 
 def main() -> None:
+    before = load()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arm", default="6r")
     ap.add_argument("--ball", default="tennis")
@@ -61,7 +64,7 @@ def main() -> None:
              "peak_torque_change": (np.asarray(inside.torques.peak_torque) - np.asarray(out.torques.peak_torque)),
              "landing_error_links_out_mm": out.landing_error * 1e3, "landing_error_links_in_mm": inside.landing_error * 1e3,
              "landing_shift_mm": float(np.linalg.norm(inside.landing - out.landing)) * 1e3}
-    print(json.dumps({"arm": args.arm, "ball": args.ball, "loadavg": os.getloadavg(), "integrators": rows,
+    print(json.dumps({"arm": args.arm, "ball": args.ball, "loadavg": os.getloadavg(), **stamp(before), "integrators": rows,
                       "links": {k: np.asarray(v).tolist() if not isinstance(v, float) else v for k, v in links.items()}},
                      indent=2))
 

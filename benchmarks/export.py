@@ -13,6 +13,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _machine import load, stamp
+
 from simthrow.export.files import export_throw, write_export
 from simthrow.model.arm import Arm
 from simthrow.pipeline import plan
@@ -21,6 +23,7 @@ CASES = (("ur5e", 500.0), ("ur5e", 125.0), ("panda", 1000.0), ("6r", 1000.0))
 
 
 def main() -> int:
+    before = load()
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for name, rate in CASES:
@@ -39,7 +42,7 @@ def main() -> int:
             row["samples"] = len(export.stream.time)
             results.append(row)
     print(json.dumps({"benchmark": "export", "load_average": [round(x, 2) for x in os.getloadavg()],
-                      "cpus": os.cpu_count(), "results": results}, indent=2))
+                      "cpus": os.cpu_count(), **stamp(before), "results": results}, indent=2))
     return 0
 
 

@@ -15,6 +15,8 @@ import time
 
 import numpy as np
 
+from _machine import load, stamp
+
 from simthrow.flight import VACUUM, DragFlight, ball_named
 from simthrow.flight import drag as D
 from simthrow.flight.balls import BALLS
@@ -64,11 +66,12 @@ def bench(states: int, repeat: int) -> dict:
 
 
 def main() -> None:
+    before = load()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--states", type=int, default=5000)
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
-    print(json.dumps(bench(args.states, args.repeat), indent=2))
+    print(json.dumps({**bench(args.states, args.repeat), **stamp(before)}, indent=2))
 
 
 if __name__ == "__main__":

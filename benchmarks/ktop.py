@@ -20,6 +20,8 @@ import time
 import numpy as np
 from tqdm import tqdm
 
+from _machine import stamp
+
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import problem_for
 from simthrow.optimize.solvers import solve
@@ -62,7 +64,8 @@ def main(argv=None) -> int:
     rows = [bench(arm, a, jerk, args.seeds, loc) for arm in ("rr", "rrr", "6r") for a in accels for loc in locals_]
     load_after = os.getloadavg()
     if args.json:
-        print(json.dumps({"loadavg_before": load_before, "loadavg_after": load_after, "rows": rows}, indent=2))
+        print(json.dumps({"loadavg_before": load_before, "loadavg_after": load_after, **stamp(load_before),
+                          "rows": rows}, indent=2))
         return 0
     print(f"{'arm':5} {'accel':>6} {'local':6} {'distance [m]':>12} {'spread':>9} {'median ms':>9} {'mean ms':>8}")
     for r in rows:

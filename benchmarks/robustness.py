@@ -14,12 +14,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 
 import mujoco
 import numpy as np
+
+from _machine import stamp
 
 from simthrow.model.arm import Arm
 from simthrow.pipeline import plan
@@ -53,7 +54,7 @@ def main(argv=None) -> int:
            "std_along_m": rep.std_along, "predicted_std_along_m": rep.predicted_std_along,
            "load_average_before": [round(x, 2) for x in load_before],
            "load_average": [round(x, 2) for x in os.getloadavg()], "mujoco": mujoco.__version__,
-           "machine": platform.machine(), "cpus": os.cpu_count()}
+           "cpus": os.cpu_count(), **stamp(load_before)}
     print(json.dumps(out, indent=2))
     return 0
 
