@@ -1,4 +1,4 @@
-"""Drawing the frames of a rendered throw, in this process or in worker processes that render ahead.
+"""Drawing the frames of a rendered throw, in one lane or in several that render ahead in parallel.
 
 A :class:`FrameSet` holds everything the frames need as plain values: the camera, the far plane,
 the qpos, the decorations (trail segments, ball halo, landing markers) and the clock text of every
@@ -8,22 +8,28 @@ every worker run this same code on the same model, so a parallel render gives th
 pixels: llvmpipe (Mesa's CPU rasteriser) and Pillow are deterministic for identical input,
 whatever their thread count (tests/test_render.py compares them pixel for pixel).
 
-Parallel rendering (:class:`FrameSource` with ``workers`` W > 1): W lanes, the calling process
-and W - 1 worker processes (:data:`LOCAL_SHARE`).
+Parallel rendering (:class:`FrameSource` with ``workers`` W > 1): W lanes, each with its own
+renderer and EGL context, taking the distinct frames ``i, i + W, i + 2 W, ...`` (interleaved
+rather than in contiguous chunks, so the frames come back in video order and every lane is busy
+to the end) and drawing the text on them. The caller takes the frames in order and hands them to
+the encoder, which runs in its own ffmpeg process; each lane renders ahead of it.
 
-- The workers are started when the FrameSource is made, before the caller prepares the frames, so
-  their start-up (Python, imports, the model, an EGL context: about 0.4 s) overlaps that work.
-- Lane i renders the distinct frames ``i, i + W, i + 2 W, ...`` (interleaved rather than in
-  contiguous chunks, so the frames come back in video order and every lane is busy to the end)
-  and draws the text on them; a worker writes each finished RGB frame to its stdout pipe.
-- The calling process takes the frames in order and hands them to the encoder, which runs in its
-  own ffmpeg process. A worker renders its next frame while the previous one waits in the pipe,
-  so the workers stay ahead of the encoder, and the encoding runs beside the rendering.
-- Workers are ``python -c`` subprocesses that receive the pickled model and FrameSet on stdin.
-  multiprocessing's ``spawn`` and ``forkserver`` would re-import the caller's main script in every
-  worker (so a script without an ``if __name__ == "__main__"`` guard would render recursively),
-  and ``fork`` is unsafe once the calling process owns an EGL display (after any earlier render):
-  the child inherits the display without llvmpipe's threads.
+- ``parallel="threads"`` (the default): the lanes are threads of the calling process. MuJoCo's
+  bindings release the GIL while they render, so the lanes overlap; they share the model and
+  need no start-up beyond their EGL contexts. Measured on 2 cores at load 1.4 to 1.9: two lanes
+  drew the frames of the 6R throw of benchmarks/render.py 1.08 to 1.14 times as fast as one, for
+  the same CPU; with the encoding beside them, whole videos were not faster than with one lane
+  (docs/rendering.md, Speed).
+- ``parallel="processes"``: the lanes are worker processes (and, with :data:`LOCAL_SHARE`, the
+  calling process). They are started when the FrameSource is made, before the caller prepares
+  the frames, so their start-up (Python, imports, the pickled model, an EGL context: about 0.5 s
+  of CPU each) overlaps that work; each writes its finished RGB frames to its stdout pipe.
+  Workers are ``python -c`` subprocesses that receive the model and the FrameSet on stdin:
+  multiprocessing's ``spawn`` and ``forkserver`` would re-import the caller's main script in
+  every worker (so a script without an ``if __name__ == "__main__"`` guard would render
+  recursively), and ``fork`` is unsafe once the calling process owns an EGL display (after any
+  earlier render): the child inherits the display without llvmpipe's threads. On 2 cores they
+  were 1.03 to 1.05 times as fast as one lane: the start-up eats most of the gain.
 
 Repeated frames: a frame whose qpos, drawn trail segments and clock text equal the previous
 frame's is drawn by exactly the same calls, so its pixels are the previous frame's; it is not
@@ -31,9 +37,10 @@ rendered again but repeated. This is the hold after the landing (``tail``): a qu
 frames of a 1.4 s throw with the default 0.5 s hold at 30 frame/s.
 
 Threads of llvmpipe: llvmpipe rasterises with ``LP_NUM_THREADS`` threads (default: one per CPU).
-With W workers each worker gets ``max(1, cpus // W)`` threads unless the environment sets
+With W worker processes each gets ``max(1, cpus // W)`` threads unless the environment sets
 ``LP_NUM_THREADS``, so W workers do not run W x cpus rasteriser threads on the same cores; the
-measurement behind this choice is in docs/rendering.md.
+measurement behind this choice is in docs/rendering.md. Thread lanes share the calling process's
+llvmpipe, whose thread count is fixed when its first EGL context is made.
 """
 
 from __future__ import annotations
@@ -212,28 +219,40 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-LOCAL_SHARE = True
-"""The calling process renders one share of the frames itself, beside W - 1 worker processes: it
-needs an EGL context anyway, and each worker it does not start saves about 0.5 s of CPU (Python,
-imports, the pickled model, an EGL context, llvmpipe's shader compilation), measured at 4.5 s of CPU
-instead of 4.75 s for the 6R throw of benchmarks/render.py at 640 x 480 with two lanes."""
+PARALLEL = ("threads", "processes")
+"""How several lanes render: threads of this process, each with its own renderer and EGL context
+(MuJoCo's bindings release the GIL while they render), or worker processes."""
+
+LOCAL_SHARE = False
+"""With processes, whether the calling process renders one lane itself beside W - 1 workers. It
+saves one worker's start-up (about 0.5 s of CPU: 4.3 s instead of 4.5 s for the 6R throw of
+benchmarks/render.py at 640 x 480 with two lanes), but in two runs at load 1.4 to 1.9 it took
+longer (2.6 to 2.9 s against 2.3 to 2.5 s): the calling process then renders, receives and
+encodes on the same thread. Off by default."""
 
 
 class FrameSource:
-    """Draws the frames of FrameSets for one prepared model, in this process (workers = 1) or in
-    worker processes started at construction, so they start up while the caller prepares the
-    frames. Use as a context manager; the workers stop on exit."""
+    """Draws the frames of a FrameSet for one prepared model: in the calling thread (workers = 1),
+    or in ``workers`` lanes, threads of this process or worker processes (``parallel``), started
+    at construction so that they start up while the caller prepares the frames. Use as a context
+    manager; the lanes stop on exit."""
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1, *,
-                 local: bool = LOCAL_SHARE):
+                 parallel: str = "threads", local: bool = LOCAL_SHARE):
+        if parallel not in PARALLEL:
+            raise RenderError(f"parallel must be one of {', '.join(PARALLEL)}, got {parallel!r}")
         self.model, self.width, self.height = model, int(width), int(height)
         self.workers = max(1, int(workers))
-        self.local = bool(local) or self.workers == 1
+        self.parallel = parallel
+        self.local = (bool(local) and parallel == "processes") or self.workers == 1
         self._painter = None
         self._procs = []
         self._senders = []
+        self._threads = []
         self._used = False
-        if self.workers > 1:
+        if self.workers > 1 and parallel == "threads":
+            self._threads = [_ThreadLane(model, self.width, self.height) for _ in range(self.workers)]
+        elif self.workers > 1:
             self._start(self.workers - 1 if self.local else self.workers)
 
     def __enter__(self):
@@ -252,7 +271,17 @@ class FrameSource:
             if self._used:
                 raise RenderError("this FrameSource's workers have already drawn their frames")
             self._used = True
-        lanes = self.workers  # lane 0 is this process when it takes a share, the rest are workers
+        lanes = self.workers  # with local processes, lane 0 is this process
+        lane = {k: n % lanes for n, k in enumerate(todo)}
+        if self._threads:
+            for i, thread in enumerate(self._threads):
+                thread.jobs.put((frames, todo[i::lanes]))
+            last = None
+            for k in range(frames.frames):
+                if source[k] == k:
+                    last = self._threads[lane[k]].take()
+                yield last
+            return
         offset = 1 if self.local else 0
         for p, sender in enumerate(self._senders):
             chunk = todo[p + offset::lanes]
@@ -260,13 +289,12 @@ class FrameSource:
             sender.put(None)  # end of input: the worker exits after its chunk
         if self.local and self._painter is None:
             self._painter = FramePainter(self.model, self.width, self.height)
-        lane = {k: n % lanes for n, k in enumerate(todo)}
 
         def draw(k: int) -> np.ndarray:
             if self.local and lane[k] == 0:
                 try:
                     return self._painter.draw(frames, k)
-                except Exception as exc:  # noqa: BLE001  (as a worker reports it)
+                except Exception as exc:
                     raise RenderError(_failure(exc)) from exc
             return self._receive(lane[k] - offset)
 
@@ -280,6 +308,9 @@ class FrameSource:
         if self._painter is not None:
             self._painter.close()
             self._painter = None
+        for thread in self._threads:
+            thread.stop()
+        self._threads = []
         for sender in self._senders:
             sender.put(None)
         for proc in self._procs:
@@ -353,6 +384,62 @@ imports the whole library (numba, scipy, the solvers: about 0.5 s on a quiet cor
 busy one); a worker needs only simthrow.render and simthrow.errors."""
 
 
+class _ThreadLane(threading.Thread):
+    """A lane in this process: makes its renderer at once, then draws the frame indices it is given
+    into a short queue (two frames ahead of the reader)."""
+
+    def __init__(self, model, width: int, height: int):
+        super().__init__(daemon=True)
+        self.model, self.width, self.height = model, width, height
+        self.jobs = queue.SimpleQueue()
+        self.out = queue.Queue(maxsize=2)
+        self._halt = threading.Event()
+        self.start()
+
+    def run(self) -> None:
+        painter = None
+        try:
+            painter = FramePainter(self.model, self.width, self.height)
+            job = self.jobs.get()
+            if job is None:
+                return
+            frames, chunk = job
+            for k in chunk:
+                if self._halt.is_set():
+                    return
+                self._put((b"F", painter.draw(frames, k)))
+        except Exception as exc:
+            self._put((b"E", _failure(exc)))
+        finally:
+            if painter is not None:
+                painter.close()
+
+    def _put(self, item) -> None:
+        while not self._halt.is_set():
+            try:
+                self.out.put(item, timeout=0.1)
+                return
+            except queue.Full:
+                pass
+
+    def take(self) -> np.ndarray:
+        while True:
+            try:
+                tag, value = self.out.get(timeout=0.5)
+                break
+            except queue.Empty:
+                if not self.is_alive() and self.out.empty():
+                    raise RenderError("a rendering thread stopped unexpectedly") from None
+        if tag == b"E":
+            raise RenderError(value)
+        return value
+
+    def stop(self) -> None:
+        self._halt.set()
+        self.jobs.put(None)
+        self.join()
+
+
 class _Sender(threading.Thread):
     """Writes queued (tag, payload) messages to a worker's stdin in order; None closes it."""
 
@@ -421,7 +508,7 @@ def _worker() -> None:
                     _write_message(out, b"F", np.ascontiguousarray(painter.draw(frames, k)))
     except (BrokenPipeError, KeyboardInterrupt):
         code = 1  # the caller stopped reading
-    except Exception as exc:  # noqa: BLE001  (reported to the caller, which raises RenderError)
+    except Exception as exc:
         code = 1
         try:
             _write_message(out, b"E", _failure(exc).encode())
