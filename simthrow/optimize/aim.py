@@ -1,0 +1,682 @@
+"""Aimed throws (spec sections 8 and 9): a release state whose ball lands on a given target.
+
+Problem
+-------
+Given a target T = (x_t, y_t) [m] on the landing plane, find a release state x = (q_R, qdot_R)
+(2n variables) with
+
+    d(x) = T                                     (2 equations; 1 for a planar arm, see below)
+    q_min <= q_R <= q_max, |qdot_R| <= qdot_max  (bounds)
+    q_R - dq(qdot_R) >= q_min, q_R + dq <= q_max (Eq. 16, dq the jerk-limited least displacement)
+
+where d is the landing point of the ball released from the end-effector state
+(p, v, w)(x) = (site position, J qdot, sum_k qdot_k axis_k), computed by a
+:class:`simthrow.flight.base.FlightModel` (the vacuum parabola by default; a drag model plugs in
+unchanged). The equality constraints have exact gradients by the chain rule
+
+    dd/dq    = (dd/dp) J + (dd/dv) (dv/dq) + (dd/dw) (dw/dq)
+    dd/dqdot = (dd/dv) J + (dd/dw) A          (A: world joint axes as columns)
+
+with ``dv/dq`` the velocity's partial derivative of :class:`simthrow.model.kinematics.KinematicState`
+and ``dw/dq_k = axis_k x sum_{i>k} qdot_i axis_i`` (turning joint k turns every later axis).
+
+Choosing among the hits
+-----------------------
+The hits form a (2n - 2)-dimensional set. Two criteria are offered:
+
+- ``duration`` (the default): the shortest rest -> release -> rest trajectory. With the
+  least-displacement start pose every joint runs its own time-optimal profile
+  (:mod:`simthrow.trajectory.throw`), so the duration is exactly ``2 max_k T_k(|qdot_k|)`` with
+  T(v) the least time to reach speed v from rest: ``v/a + a/j`` when ``v >= a^2/j``, else
+  ``2 sqrt(v/j)`` (``v/a`` without a jerk limit). The max is made smooth by an epigraph variable
+  s [s]: minimise s subject to ``T_k(|qdot_k|) <= s``, written as ``V(s) -+ qdot_k >= 0`` with
+  V the inverse of T (the speed reachable in time s: ``a (s - a/j)`` for ``s >= 2a/j``, else
+  ``j s^2 / 4``; ``a s`` without jerk), which is linear in qdot and C1 in s. The least duration
+  rarely pins down every joint (only the slowest joints bind), so a tie-break term
+  ``DURATION_TIE_BREAK * mean((qdot_k / qdot_max_k)^2)`` [s] is added: among the fastest throws,
+  the one with the least joint speeds (less torque, less speed-scale sensitivity). Why duration:
+  it is what a pick-and-throw cell's cycle time is made of, it is exact (no model beyond the
+  trajectory planner), and it is cheap (linear objective).
+- ``timing`` (``--robust``): the least timing sensitivity ``|dd/dt|`` [m/s] of spec section 8.
+  A release at t_R + dt starts from the state at t_R + dt; with zero joint acceleration at the
+  release (the jerk-limited rest-release-rest profile), p moves by v dt, v by a dt with
+  ``a = Jdot qdot = (dv/dq) qdot`` and w by ``alpha dt = (dw/dq) qdot dt``, so
+
+      dd/dt = (dd/dp) v + (dd/dv) a + (dd/dw) alpha.
+
+  The objective is ``|dd/dt|^2``; its gradient would need second derivatives of the flight model,
+  which the flight-model seam does not offer (a drag model has none in closed form), so it is
+  taken by central differences of the exact first-order quantity (step 1e-6 in x, error about
+  1e-10 relative). The constraints keep their exact gradients.
+
+  With acceleration limits only (no jerk limit) the joint acceleration jumps from +a to -a at the
+  release, so dd/dt is one-sided there; the formula above is then the mean of the two sides.
+
+Solve
+-----
+A KTOP random population (:meth:`ThrowProblem.random_states`, every state satisfies Eq. 16) is
+drawn once per :class:`Aimer` and its landing points computed in one batch. For each target it is
+pre-screened: states whose landing is nearest to the target come first. When the first joint is a
+vertical axis through the base (the RRR, the 6R, most industrial arms), rotating it by an angle
+turns the landing point about the base by the same angle, so each candidate is first rotated onto
+the target's azimuth (where its yaw range and Eq. 16 allow) and ranked by ``| |d| - |T| |``.
+SLSQP with exact constraint gradients runs from the ``starts`` best; a run counts as a hit when
+its landing is within ``HIT_TOL`` of the target and its largest constraint violation is within
+:data:`simthrow.optimize.solvers.FEASIBILITY_TOL`. The hit with the best criterion is returned.
+
+Reach along a direction
+-----------------------
+When no run hits, the target may be out of reach. The arm's reach along the target's azimuth
+phi (unit vector u, normal n) is the least and the greatest ``u . d(x)`` subject to
+``n . d(x) = 0``, ``u . d(x) >= 0`` and the same limits: two more SLSQP multi-starts
+(:meth:`Aimer.ray_reach`). For a planar arm (every axis along y and the chain in the x-z plane)
+the landing point stays on the x axis, so only ``d_x = x_t`` is imposed and the two directions
+are +x and -x.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from numba import njit
+from scipy.optimize import minimize
+
+from simthrow.errors import InfeasibleError, InputError
+from simthrow.flight import VACUUM
+from simthrow.flight.base import FlightModel
+from simthrow.model.limits import displacement, displacement_and_derivative
+from simthrow.optimize.problems import ProblemKind, ThrowProblem
+from simthrow.optimize.solution import ThrowSolution
+from simthrow.optimize.solvers import FEASIBILITY_TOL
+
+HIT_TOL = 1e-7
+"""[m] Largest distance between the predicted landing and the target that counts as a hit (ten
+times tighter than the 1e-6 m asked of an aimed throw)."""
+
+DURATION_TIE_BREAK = 1e-3
+"""[s] Weight of the mean squared normalised joint speed added to the duration criterion."""
+
+FD_STEP = 1e-6
+"""[rad, rad/s] Central-difference step of the timing-sensitivity gradient."""
+
+SLSQP_TOL = 1e-10
+"""SLSQP's accuracy: its stopping test on the objective change and the constraint violation."""
+
+_INVALID = 1e3  # [m] constraint value reported for a state that never lands (SLSQP backs off)
+
+
+class AimCriterion(StrEnum):
+    """How an aimed throw is chosen among the release states that hit the target."""
+
+    DURATION = "duration"
+    TIMING = "timing"
+
+
+# --------------------------------------------------------------------------------------------------
+# Kinematics of one release state, compiled (the solver's hot path)
+
+@njit(cache=True, fastmath=False)
+def _release_kinematics(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot):
+    """p (3,), v (3,), J (3, n), dv/dq (3, n), w (3,), dw/dq (3, n), world axes (3, n) of one state.
+
+    The frames follow :meth:`simthrow.model.kinematics.SerialChain._frames` (tested against it)."""
+    n = q.shape[0]
+    pos = np.zeros(3)
+    rot = np.eye(3)
+    anchors = np.empty((n, 3))
+    axes = np.empty((n, 3))
+    tmp = np.empty((3, 3))
+    for k in range(n):
+        pos = pos + rot @ pre_pos[k]
+        rot = rot @ pre_rot[k]
+        anchor = pos + rot @ jpos[k]
+        anchors[k] = anchor
+        axes[k] = rot @ jaxis[k]
+        x, y, z = jaxis[k, 0], jaxis[k, 1], jaxis[k, 2]
+        ang = q[k] - qpos0[k]
+        c, s = math.cos(ang), math.sin(ang)
+        C = 1.0 - c
+        tmp[0, 0] = c + x * x * C
+        tmp[0, 1] = x * y * C - z * s
+        tmp[0, 2] = x * z * C + y * s
+        tmp[1, 0] = y * x * C + z * s
+        tmp[1, 1] = c + y * y * C
+        tmp[1, 2] = y * z * C - x * s
+        tmp[2, 0] = z * x * C - y * s
+        tmp[2, 1] = z * y * C + x * s
+        tmp[2, 2] = c + z * z * C
+        rot = rot @ tmp
+        pos = anchor - rot @ jpos[k]
+    p = pos + rot @ post_pos
+    J = np.empty((3, n))
+    A = np.empty((3, n))
+    v = np.zeros(3)
+    w = np.zeros(3)
+    for k in range(n):
+        r = p - anchors[k]
+        a = axes[k]
+        A[:, k] = a
+        J[0, k] = a[1] * r[2] - a[2] * r[1]
+        J[1, k] = a[2] * r[0] - a[0] * r[2]
+        J[2, k] = a[0] * r[1] - a[1] * r[0]
+        v += qdot[k] * J[:, k]
+        w += qdot[k] * a
+    dv = np.empty((3, n))
+    dw = np.empty((3, n))
+    w_cum = np.zeros(3)
+    u_before = np.zeros(3)
+    w_before = np.zeros(3)
+    for k in range(n):
+        a = axes[k]
+        w_cum += qdot[k] * a
+        u_before += qdot[k] * J[:, k]
+        w_before += qdot[k] * a
+        u = v - u_before  # sum_{i>k} qdot_i J_i
+        wa = w - w_before  # sum_{i>k} qdot_i axis_i
+        jk = J[:, k]
+        dv[0, k] = a[1] * u[2] - a[2] * u[1] + w_cum[1] * jk[2] - w_cum[2] * jk[1]
+        dv[1, k] = a[2] * u[0] - a[0] * u[2] + w_cum[2] * jk[0] - w_cum[0] * jk[2]
+        dv[2, k] = a[0] * u[1] - a[1] * u[0] + w_cum[0] * jk[1] - w_cum[1] * jk[0]
+        dw[0, k] = a[1] * wa[2] - a[2] * wa[1]
+        dw[1, k] = a[2] * wa[0] - a[0] * wa[2]
+        dw[2, k] = a[0] * wa[1] - a[1] * wa[0]
+    return p, v, J, dv, w, dw, A
+
+
+@dataclass(frozen=True, eq=False)
+class ReleaseLanding:
+    """Landing of one release state x = (q, qdot) and its derivatives.
+
+    point (2,) [m] (NaN where the ball never lands); d_dx (2, 2n): exact d point / d x;
+    rate (2,) [m/s]: dd/dt of spec section 8 (landing shift per second of release-time error);
+    time [s]: flight time; p (3,) [m], v (3,) [m/s], w (3,) [rad/s]: the release state of the ball.
+    """
+
+    point: np.ndarray
+    d_dx: np.ndarray
+    rate: np.ndarray
+    time: float
+    p: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+
+    @property
+    def valid(self) -> bool:
+        return bool(np.all(np.isfinite(self.point)))
+
+
+def release_landing(chain, flight: FlightModel, x) -> ReleaseLanding:
+    """Landing point, its exact gradient and its timing rate for one state x (2n,) of ``chain``."""
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0] // 2
+    p, v, J, dv, w, dw, A = _release_kinematics(*chain.arrays, x[:n], x[n:])
+    lg = flight.landing_gradient(p, v, w)
+    d_dq = lg.d_dp @ J + lg.d_dv @ dv + lg.d_dw @ dw
+    d_dqdot = lg.d_dv @ J + lg.d_dw @ A
+    rate = lg.d_dp @ v + lg.d_dv @ (dv @ x[n:]) + lg.d_dw @ (dw @ x[n:])
+    return ReleaseLanding(np.asarray(lg.point, dtype=float), np.hstack([d_dq, d_dqdot]), rate,
+                          float(lg.time), p, v, w)
+
+
+def timing_rate(chain, flight: FlightModel, x) -> np.ndarray:
+    """dd/dt (2,) [m/s] of one release state (spec section 8)."""
+    return release_landing(chain, flight, x).rate
+
+
+# --------------------------------------------------------------------------------------------------
+# Trajectory duration (least-displacement profile of spec section 4 and trajectory/throw.py)
+
+def accel_time(speed, accel, jerk=None):
+    """Least time [s] to reach |speed| [rad/s] from rest (zero acceleration at the end), per joint."""
+    s = np.abs(np.asarray(speed, dtype=float))
+    a = np.asarray(accel, dtype=float)
+    if jerk is None:
+        return s / a
+    j = np.asarray(jerk, dtype=float)
+    return np.where(s >= a * a / j, s / a + a / j, 2.0 * np.sqrt(s / j))
+
+
+def reachable_speed(t, accel, jerk=None):
+    """Inverse of :func:`accel_time`: (speed [rad/s], d speed / d t) reachable in time t [s]."""
+    t = np.asarray(t, dtype=float)
+    a = np.asarray(accel, dtype=float)
+    if jerk is None:
+        return a * t, a * np.ones_like(t)
+    j = np.asarray(jerk, dtype=float)
+    full = t >= 2.0 * a / j
+    return np.where(full, a * (t - a / j), j * t * t / 4.0), np.where(full, a, j * t / 2.0)
+
+
+def throw_duration(problem: ThrowProblem, qdot) -> float:
+    """Duration [s] of the rest -> release -> rest trajectory of release rates qdot (n,)."""
+    lim = problem.limits
+    return float(2.0 * np.max(accel_time(qdot, lim.accel, lim.jerk)))
+
+
+# --------------------------------------------------------------------------------------------------
+# Results
+
+@dataclass(frozen=True)
+class RayReach:
+    """The arm's reach along one direction of the landing plane.
+
+    azimuth [rad] of the direction (from +x toward +y); least, greatest [m]: the least and the
+    greatest distance from the base of a landing point on that ray (None when no feasible throw
+    lands on it); least_x, greatest_x: the release states (2n,) that achieve them.
+    """
+
+    azimuth: float
+    least: float | None
+    greatest: float | None
+    least_x: tuple | None = None
+    greatest_x: tuple | None = None
+
+    @property
+    def reachable(self) -> bool:
+        return self.greatest is not None
+
+    def contains(self, distance: float, tol: float = 1e-6) -> bool:
+        return self.reachable and self.least - tol <= distance <= self.greatest + tol
+
+    def to_dict(self) -> dict:
+        return {"azimuth": self.azimuth, "azimuth_deg": math.degrees(self.azimuth),
+                "least": self.least, "greatest": self.greatest}
+
+
+class OutOfReachError(InfeasibleError):
+    """No release state within the limits lands on the target; ``reach`` is the arm's reach along
+    the target's azimuth (a :class:`RayReach`)."""
+
+    def __init__(self, message: str, target, reach: RayReach | None):
+        super().__init__(message)
+        self.target = tuple(float(t) for t in target)
+        self.reach = reach
+
+
+@dataclass(frozen=True)
+class AimResult:
+    """An aimed release state.
+
+    target (2,) [m]; x = (q [rad], qdot [rad/s]) of the chosen release; landing (2,) [m]: its
+    predicted landing point; miss [m]: |landing - target| (at most HIT_TOL); duration [s]: of its
+    rest -> release -> rest trajectory; timing_rate (2,) [m/s] and timing_sensitivity [m/s]:
+    dd/dt and its norm; criterion: how it was chosen; value: the criterion's value (duration
+    criterion: s + tie-break [s]; timing: |dd/dt|^2 [m^2/s^2]); starts: local solves run; hits:
+    how many of them hit; iterations: SLSQP iterations of the chosen run; solve_time [s].
+    """
+
+    target: tuple
+    x: tuple
+    landing: tuple
+    miss: float
+    duration: float
+    timing_rate: tuple
+    timing_sensitivity: float
+    criterion: str
+    value: float
+    starts: int
+    hits: int
+    iterations: int
+    solve_time: float
+
+    def to_dict(self) -> dict:
+        from simthrow.io import jsonable
+
+        return jsonable({k: getattr(self, k) for k in self.__dataclass_fields__})
+
+
+# --------------------------------------------------------------------------------------------------
+# The solver
+
+def _planar(chain) -> bool:
+    """Every axis along y and the chain in the x-z plane (as :attr:`Arm.planar`)."""
+    st = chain.state(np.zeros(chain.n), np.zeros(chain.n))
+    axes_y = np.allclose(np.abs(st.axes[0, :, 1]), 1.0, atol=1e-12)
+    in_plane = np.allclose(st.anchors[0, :, 1], 0.0, atol=1e-12) and abs(st.position[0, 1]) < 1e-12
+    return bool(axes_y and in_plane)
+
+
+def _yaw_sign(chain) -> float:
+    """+1 or -1 when joint 1 turns about the vertical line through the base (+z or -z; its axis
+    does not depend on any joint), else 0."""
+    st = chain.state(np.zeros(chain.n), np.zeros(chain.n))
+    axis, anchor = st.axes[0, 0], st.anchors[0, 0]
+    if np.allclose(anchor[:2], 0.0, atol=1e-12) and np.allclose(np.abs(axis), [0, 0, 1], atol=1e-12):
+        return float(np.sign(axis[2]))
+    return 0.0
+
+
+def _wrap(angle):
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class Aimer:
+    """Aims throws of one KTOP problem with one flight model.
+
+    The random population of guesses (``population`` states drawn from ``seed``) and its landing
+    points are computed once, so aiming at many targets costs one screening and a few local solves
+    each. Results depend only on (problem, flight, seed, population, starts) and the target.
+    """
+
+    def __init__(self, problem: ThrowProblem, flight: FlightModel = VACUUM, *, seed: int = 0,
+                 population: int = 2000, starts: int = 3):
+        if problem.kind is not ProblemKind.KTOP:
+            raise InputError("aiming needs the KTOP (Eq. 16): give an acceleration limit")
+        if starts < 1 or population < 1:
+            raise InputError(f"starts and population must be >= 1, got {starts} and {population}")
+        self.problem = problem
+        self.flight = flight
+        self.seed = int(seed)
+        self.starts = int(starts)
+        self.chain = problem.chain
+        self.n = problem.n
+        self.planar = _planar(self.chain)
+        self.yaw = _yaw_sign(self.chain)
+        lim = problem.limits
+        self._t_max = float(np.max(accel_time(lim.qdot_max, lim.accel, lim.jerk)))
+        rng = np.random.default_rng([self.seed, 12])
+        cands = problem.random_states(rng, int(population))
+        q, qdot = problem.split(cands)
+        st = self.chain.state(q, qdot)
+        w = np.einsum("nk,nkc->nc", qdot, st.axes)
+        land = flight.landing(st.position, st.velocity, w)
+        keep = np.asarray(land.valid, dtype=bool)
+        self._pop = cands[keep]
+        self._pop_landing = np.asarray(land.point)[keep]
+        if not len(self._pop):
+            raise InfeasibleError("no release state of the random population lands on the plane; "
+                                  "the limits leave no throw")
+
+    # --- evaluation with a one-state cache (SLSQP asks for f, g, c, dc at the same point) -------
+    def _landing(self, x) -> ReleaseLanding:
+        key = x.tobytes()
+        if getattr(self, "_key", None) != key:
+            self._key = key
+            self._val = release_landing(self.chain, self.flight, x)
+        return self._val
+
+    def _rate_sq(self, x) -> float:
+        r = release_landing(self.chain, self.flight, x).rate
+        val = float(r @ r)
+        return val if math.isfinite(val) else _INVALID
+
+    def _rate_sq_and_gradient(self, x):
+        f = self._rate_sq(x)
+        g = np.empty_like(x)
+        for i in range(x.size):
+            e = np.zeros_like(x)
+            e[i] = FD_STEP
+            g[i] = (self._rate_sq(x + e) - self._rate_sq(x - e)) / (2.0 * FD_STEP)
+        return f, g
+
+    # --- guesses ----------------------------------------------------------------------------------
+    def _rotated(self, azimuth: float):
+        """Population states with joint 1 turned so that each landing lies on ``azimuth`` (where
+        joint 1's range and Eq. 16 allow), and their landing points."""
+        X = self._pop.copy()
+        L = self._pop_landing
+        if not self.yaw:
+            return X, L
+        lim = self.problem.limits
+        dq1 = displacement(X[:, self.n], lim.accel[0], None if lim.jerk is None else lim.jerk[0])
+        lo, hi = lim.q_min[0] + dq1, lim.q_max[0] - dq1
+        turn = _wrap(azimuth - np.arctan2(L[:, 1], L[:, 0]))
+        q1 = X[:, 0]
+        best = q1.copy()
+        found = np.zeros(len(X), dtype=bool)
+        for k in (0.0, 2.0 * np.pi, -2.0 * np.pi, 4.0 * np.pi, -4.0 * np.pi):
+            cand = q1 + self.yaw * (turn + k)
+            ok = (cand >= lo) & (cand <= hi) & ~found
+            best = np.where(ok, cand, best)
+            found |= ok
+        X[:, 0] = best
+        c, s = np.cos(turn), np.sin(turn)
+        rot = np.stack([c * L[:, 0] - s * L[:, 1], s * L[:, 0] + c * L[:, 1]], axis=1)
+        return X, np.where(found[:, None], rot, L)
+
+    def _guesses(self, target: np.ndarray, count: int):
+        X, L = self._rotated(float(np.arctan2(target[1], target[0])) if self.yaw else 0.0)
+        score = np.linalg.norm(L - target, axis=1)
+        order = np.argsort(score, kind="stable")[:count]
+        return [X[i] for i in order]
+
+    # --- one local solve ---------------------------------------------------------------------------
+    def _constraints(self, target: np.ndarray, duration: bool):
+        """SLSQP's equality (landing on target) and inequality (Eq. 16, and for the duration
+        criterion the epigraph rows) constraints over y = (q, qdot[, s]), evaluated together."""
+        n, lim = self.n, self.problem.limits
+        rows = [0] if self.planar else [0, 1]
+        size = 2 * n + (1 if duration else 0)
+        m = 4 * n if duration else 2 * n
+        eye = np.eye(n)
+        ineq_jac = np.zeros((m, size))
+        ineq_jac[:n, :n] = eye
+        ineq_jac[n:2 * n, :n] = -eye
+        if duration:
+            ineq_jac[2 * n:3 * n, n:2 * n] = -eye
+            ineq_jac[3 * n:, n:2 * n] = eye
+        cache = {}
+
+        def evaluate(y):
+            key = y.tobytes()
+            if cache.get("key") == key:
+                return cache["val"]
+            x = y[: 2 * n]
+            q, qdot = x[:n], x[n:]
+            r = self._landing(x)
+            eq_jac = np.zeros((len(rows), size))
+            if r.valid:
+                eq = r.point[rows] - target[rows]
+                eq_jac[:, : 2 * n] = r.d_dx[rows]
+            else:
+                eq = np.full(len(rows), _INVALID)
+            dq, ddq = displacement_and_derivative(qdot, lim.accel, lim.jerk)
+            parts = [q - dq - lim.q_min, lim.q_max - q - dq]
+            jac = ineq_jac.copy()
+            jac[:n, n:2 * n] = -np.diag(ddq)
+            jac[n:2 * n, n:2 * n] = -np.diag(ddq)
+            if duration:
+                vs, dvs = reachable_speed(y[-1], lim.accel, lim.jerk)
+                parts += [vs - qdot, vs + qdot]
+                jac[2 * n:, -1] = np.concatenate([dvs, dvs])
+            cache["key"], cache["val"] = key, (eq, eq_jac, np.concatenate(parts), jac)
+            return cache["val"]
+
+        return [{"type": "eq", "fun": lambda y: evaluate(y)[0], "jac": lambda y: evaluate(y)[1]},
+                {"type": "ineq", "fun": lambda y: evaluate(y)[2], "jac": lambda y: evaluate(y)[3]}]
+
+    def _solve_one(self, x0, target: np.ndarray, criterion: AimCriterion, maxiter: int = 200):
+        prob = self.problem
+        lower, upper = prob.lower, prob.upper
+        x0 = np.clip(np.asarray(x0, dtype=float), lower, upper)
+        qdmax = prob.limits.qdot_max
+        if criterion is AimCriterion.DURATION:
+            size = 2 * self.n + 1
+            s0 = float(np.max(accel_time(x0[self.n:], prob.limits.accel, prob.limits.jerk)))
+            y0 = np.append(x0, s0)
+            bounds = list(zip(lower, upper)) + [(0.0, self._t_max)]
+            weight = DURATION_TIE_BREAK / self.n
+
+            def fun(y):
+                u = y[self.n:2 * self.n] / qdmax
+                g = np.zeros(size)
+                g[self.n:2 * self.n] = 2.0 * weight * u / qdmax
+                g[-1] = 1.0
+                return y[-1] + weight * float(u @ u), g
+
+            cons = self._constraints(target, duration=True)
+        else:
+            size = 2 * self.n
+            y0 = x0
+            bounds = list(zip(lower, upper))
+            fun = self._rate_sq_and_gradient
+            cons = self._constraints(target, duration=False)
+        res = minimize(fun, y0, jac=True, method="SLSQP", bounds=bounds, constraints=cons,
+                       options={"maxiter": maxiter, "ftol": SLSQP_TOL})
+        x = np.clip(res.x[: 2 * self.n], lower, upper)
+        return x, int(res.nit)
+
+    def _judge(self, x, target, criterion):
+        """(hit, miss, criterion value) of a local solve's end point."""
+        if self.problem.violation(x)[0] > FEASIBILITY_TOL:
+            return False, math.inf, math.inf
+        r = release_landing(self.chain, self.flight, x)
+        if not r.valid:
+            return False, math.inf, math.inf
+        miss = float(np.linalg.norm(r.point - target))
+        if criterion is AimCriterion.DURATION:
+            u = x[self.n:] / self.problem.limits.qdot_max
+            value = throw_duration(self.problem, x[self.n:]) / 2.0 + DURATION_TIE_BREAK / self.n * float(u @ u)
+        else:
+            value = float(r.rate @ r.rate)
+        return miss <= HIT_TOL, miss, value
+
+    # --- public ------------------------------------------------------------------------------------
+    def aim(self, target, criterion: AimCriterion | str = AimCriterion.DURATION, *, extra_guesses=(),
+            starts: int | None = None, reach_on_miss: bool = True) -> AimResult:
+        """The release state that lands on ``target`` (x, y) [m], chosen by ``criterion``.
+
+        extra_guesses: more starting states (2n,) (tried first); starts: local solves from the
+        screened population (default: the Aimer's). Raises OutOfReachError when no local solve hits
+        (with the reach along the target's azimuth when ``reach_on_miss``).
+        """
+        t0 = time.perf_counter()
+        try:
+            criterion = AimCriterion(criterion)
+        except ValueError:
+            raise InputError(f"unknown aim criterion {criterion!r}; choose one of "
+                             f"{', '.join(c.value for c in AimCriterion)}") from None
+        target = np.asarray(target, dtype=float).reshape(-1)
+        if target.shape != (2,) or not np.all(np.isfinite(target)):
+            raise InputError(f"a target is a finite point (x, y) on the landing plane, got {target.tolist()}")
+        if self.planar and abs(target[1]) > HIT_TOL:
+            raise OutOfReachError(
+                f"target ({target[0]:g}, {target[1]:g}) m is off the plane of planar arm: it only throws "
+                f"along the x axis (y = 0)", target, None)
+        guesses = [np.asarray(g, dtype=float) for g in extra_guesses]
+        guesses += self._guesses(target, self.starts if starts is None else int(starts))
+        best, hits, nit = None, 0, 0
+        for g in guesses:
+            x, it = self._solve_one(g, target, criterion)
+            hit, miss, value = self._judge(x, target, criterion)
+            if not hit:
+                continue
+            hits += 1
+            if best is None or value < best[2]:
+                best, nit = (x, miss, value), it
+        if best is None:
+            reach = self.ray_reach(math.atan2(target[1], target[0])) if reach_on_miss else None
+            raise OutOfReachError(out_of_reach_message(target, reach), target, reach)
+        x, miss, value = best
+        r = release_landing(self.chain, self.flight, x)
+        return AimResult(target=tuple(target), x=tuple(x), landing=tuple(r.point), miss=miss,
+                         duration=throw_duration(self.problem, x[self.n:]), timing_rate=tuple(r.rate),
+                         timing_sensitivity=float(np.linalg.norm(r.rate)), criterion=criterion.value,
+                         value=value, starts=len(guesses), hits=hits, iterations=nit,
+                         solve_time=time.perf_counter() - t0)
+
+    def ray_reach(self, azimuth: float, *, starts: int | None = None) -> RayReach:
+        """Least and greatest distance of a landing point on the ray at ``azimuth`` [rad] (for a
+        planar arm: +x when cos(azimuth) >= 0, else -x)."""
+        if self.planar:
+            azimuth = 0.0 if math.cos(azimuth) >= 0 else math.pi
+        u = np.array([math.cos(azimuth), math.sin(azimuth)])
+        nrm = np.array([-u[1], u[0]])
+        count = self.starts if starts is None else int(starts)
+        X, L = self._rotated(azimuth)
+        along, across = L @ u, L @ nrm
+        found = {}
+        for sign in (+1.0, -1.0):  # +1: greatest, -1: least
+            score = np.where(along >= 0, -sign * along + 3.0 * np.abs(across), np.inf)
+            order = [i for i in np.argsort(score, kind="stable")[:count] if np.isfinite(score[i])]
+            best = None
+            for i in order:
+                x = self._ray_solve(X[i], u, nrm, sign)
+                if self.problem.violation(x)[0] > FEASIBILITY_TOL:
+                    continue
+                r = release_landing(self.chain, self.flight, x)
+                if not r.valid or abs(r.point @ nrm) > HIT_TOL or r.point @ u < -HIT_TOL:
+                    continue
+                value = float(r.point @ u)
+                if best is None or sign * value > sign * best[0]:
+                    best = (max(value, 0.0), x)
+            found[sign] = best
+        great, least = found[1.0], found[-1.0]
+        if great is None and least is None:
+            return RayReach(azimuth, None, None)
+        great = great or least
+        least = least or great
+        if least[0] > great[0]:
+            least, great = great, least
+        return RayReach(azimuth, least[0], great[0], tuple(least[1]), tuple(great[1]))
+
+    def _ray_solve(self, x0, u, nrm, sign):
+        prob, n, lim = self.problem, self.n, self.problem.limits
+        size = 2 * n
+        x0 = np.clip(np.asarray(x0, dtype=float), prob.lower, prob.upper)
+        eye = np.eye(n)
+        cache = {}
+
+        def evaluate(x):
+            key = x.tobytes()
+            if cache.get("key") == key:
+                return cache["val"]
+            r = self._landing(x)
+            if r.valid:
+                f, g = -sign * float(r.point @ u), -sign * (u @ r.d_dx)
+                along, across = r.point @ u, r.point @ nrm
+                d_along, d_across = u @ r.d_dx, nrm @ r.d_dx
+            else:
+                f, g = _INVALID, np.zeros(size)
+                along, across, d_along, d_across = -_INVALID, _INVALID, np.zeros(size), np.zeros(size)
+            dq, ddq = displacement_and_derivative(x[n:], lim.accel, lim.jerk)
+            c = np.concatenate([x[:n] - dq - lim.q_min, lim.q_max - x[:n] - dq, [along]])
+            jac = np.zeros((2 * n + 1, size))
+            jac[:n, :n], jac[n:2 * n, :n] = eye, -eye
+            jac[:n, n:] = jac[n:2 * n, n:] = -np.diag(ddq)
+            jac[-1] = d_along
+            cache["key"], cache["val"] = key, (f, g, c, jac, np.array([across]), d_across[None, :])
+            return cache["val"]
+
+        cons = [{"type": "ineq", "fun": lambda x: evaluate(x)[2], "jac": lambda x: evaluate(x)[3]}]
+        if not self.planar:
+            cons.append({"type": "eq", "fun": lambda x: evaluate(x)[4], "jac": lambda x: evaluate(x)[5]})
+        res = minimize(lambda x: evaluate(x)[:2], x0, jac=True, method="SLSQP",
+                       bounds=list(zip(prob.lower, prob.upper)), constraints=cons,
+                       options={"maxiter": 300, "ftol": SLSQP_TOL})
+        return np.clip(res.x, prob.lower, prob.upper)
+
+
+def out_of_reach_message(target, reach: RayReach | None) -> str:
+    """One line: the target and the arm's reach along its azimuth."""
+    t = np.asarray(target, dtype=float)
+    head = f"target ({t[0]:g}, {t[1]:g}) m, {float(np.hypot(*t)):.4f} m from the base, is out of reach"
+    if reach is None:
+        return head
+    az = math.degrees(reach.azimuth)
+    if not reach.reachable:
+        return f"{head}: no throw within the limits lands along azimuth {az:.1f} deg"
+    return (f"{head}: along azimuth {az:.1f} deg the arm lands between {reach.least:.4f} m and "
+            f"{reach.greatest:.4f} m under these limits")
+
+
+def aimed_solution(arm_name: str, joint_names, problem: ThrowProblem, flight: FlightModel, result: AimResult, *,
+                   seed: int | None = None) -> ThrowSolution:
+    """An aimed release as a KTOP :class:`ThrowSolution` (landing from the flight model), so that it
+    is planned and simulated like any KTOP optimum."""
+    x = np.asarray(result.x)
+    q, qdot = problem.split(x)
+    r = release_landing(problem.chain, flight, x)
+    lim = problem.limits
+    return ThrowSolution(
+        arm=arm_name, problem=ProblemKind.KTOP.value, distance=float(np.linalg.norm(r.point)),
+        q=tuple(q), qdot=tuple(qdot), release_position=tuple(r.p), release_velocity=tuple(r.v),
+        landing=tuple(r.point), flight_time=r.time, joint_names=tuple(joint_names),
+        q_min=tuple(lim.q_min), q_max=tuple(lim.q_max), qdot_max=tuple(lim.qdot_max),
+        accel=tuple(lim.accel), jerk=None if lim.jerk is None else tuple(lim.jerk),
+        displacement=tuple(problem.displacement(qdot)), procedure=f"aim-{result.criterion}", seed=seed,
+        iterations=result.iterations, solve_time=result.solve_time)
