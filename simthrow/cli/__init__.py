@@ -13,7 +13,7 @@ import sys
 from simthrow.errors import SimthrowError
 from simthrow.cli.common import ArgumentParser, CliError
 
-SUBCOMMANDS = ("rsop", "ktop", "validate", "experiment", "design")
+SUBCOMMANDS = ("rsop", "ktop", "validate", "aim", "reach", "experiment", "design")
 """Modules of simthrow.cli that define a subcommand, in help order."""
 
 

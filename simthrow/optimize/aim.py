@@ -554,9 +554,8 @@ class Aimer:
         if target.shape != (2,) or not np.all(np.isfinite(target)):
             raise InputError(f"a target is a finite point (x, y) on the landing plane, got {target.tolist()}")
         if self.planar and abs(target[1]) > HIT_TOL:
-            raise OutOfReachError(
-                f"target ({target[0]:g}, {target[1]:g}) m is off the plane of planar arm: it only throws "
-                f"along the x axis (y = 0)", target, None)
+            reach = self.ray_reach(0.0 if target[0] >= 0 else math.pi) if reach_on_miss else None
+            raise OutOfReachError(out_of_reach_message(target, reach, planar=True), target, reach)
         guesses = [np.asarray(g, dtype=float) for g in extra_guesses]
         guesses += self._guesses(target, self.starts if starts is None else int(starts))
         best, hits, nit = None, 0, 0
@@ -651,13 +650,18 @@ class Aimer:
         return np.clip(res.x, prob.lower, prob.upper)
 
 
-def out_of_reach_message(target, reach: RayReach | None) -> str:
-    """One line: the target and the arm's reach along its azimuth."""
+def out_of_reach_message(target, reach: RayReach | None, planar: bool = False) -> str:
+    """One line: the target and the arm's reach along its azimuth (a planar arm: along its plane)."""
     t = np.asarray(target, dtype=float)
     head = f"target ({t[0]:g}, {t[1]:g}) m, {float(np.hypot(*t)):.4f} m from the base, is out of reach"
+    if planar:
+        head += " of this planar arm, which throws only along the x axis (y = 0)"
     if reach is None:
         return head
     az = math.degrees(reach.azimuth)
+    if planar:
+        side = "+x" if math.cos(reach.azimuth) >= 0 else "-x"
+        return f"{head}: along {side} it lands between {reach.least:.4f} m and {reach.greatest:.4f} m"
     if not reach.reachable:
         return f"{head}: no throw within the limits lands along azimuth {az:.1f} deg"
     return (f"{head}: along azimuth {az:.1f} deg the arm lands between {reach.least:.4f} m and "

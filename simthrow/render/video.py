@@ -63,6 +63,9 @@ MAX_FRAMES = 100_000
 PLANNED_RGBA = (0.15, 0.45, 1.0, 1.0)
 SIMULATED_RGBA = (1.0, 0.8, 0.05, 1.0)
 TRAIL_RGBA = (0.95, 0.95, 0.95, 0.8)
+TARGET_RGBA = (0.9, 0.12, 0.12, 1.0)
+TARGET_RING_RADIUS = 0.1
+"""[m] Radius of the ring drawn around an aimed throw's target (about a small bin's opening)."""
 
 HEADLIGHT_AMBIENT = 0.35
 HEADLIGHT_DIFFUSE = 0.55
@@ -265,6 +268,17 @@ def _add_trail(scene, points: np.ndarray, radius: float) -> None:
                       connector=(radius, a, b))
 
 
+def _add_target(scene, xy, radius: float, thickness: float, segments: int = 48) -> None:
+    """A red ring of ``radius`` [m] on the landing plane around the target and a dot at its centre."""
+    x, y = float(xy[0]), float(xy[1])
+    angles = np.linspace(0.0, 2.0 * math.pi, segments + 1)
+    ring = np.stack([x + radius * np.cos(angles), y + radius * np.sin(angles), np.full_like(angles, thickness)], axis=1)
+    for a, b in zip(ring[:-1], ring[1:]):
+        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), TARGET_RGBA,
+                  connector=(thickness, a, b))
+    _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, (0.15 * radius, 0.002, 0.0), (x, y, 0.002), TARGET_RGBA)
+
+
 def _add_marker(scene, xy, scale: float, planned: bool) -> None:
     x, y = float(xy[0]), float(xy[1])
     if planned:  # blue cross on the plane and a tall thin pin
@@ -322,7 +336,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                  ball_body: str = "ball", release_time: float | None = None,
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
                  fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
-                 slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5) -> RenderInfo:
+                 slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5,
+                 target=None, target_radius: float = TARGET_RING_RADIUS) -> RenderInfo:
     """Render a rollout to a video file and return what was written.
 
     model: the model simulated; times: (T,) [s], strictly increasing; qpos: (T, nq) full model qpos
@@ -331,7 +346,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     on z = 0, drawn as markers; overlay: text lines at the top left (None: :func:`summary_lines` of
     the landing points; [] for none); fps: video frame rate [1/s]; width, height [pixels]; slowmo:
     video seconds per simulated second (1 = real time, 4 = four times slower); camera: a model
-    camera's name, or None for the automatic free camera; tail: hold of the final state [s of video].
+    camera's name, or None for the automatic free camera; tail: hold of the final state [s of video];
+    target: (x, y) [m] of an aimed throw's target, drawn as a red ring of ``target_radius`` [m].
 
     The file is written to a temporary file in the same folder and renamed into place, so an
     interrupted render never leaves a half-written video at ``path``. The model is not modified
@@ -343,6 +359,9 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     ball = _body_id(model, ball_body)
     planned = _landing_xy(planned_landing, "planned_landing")
     simulated = _landing_xy(simulated_landing, "simulated_landing")
+    target_xy = _landing_xy(target, "target")
+    if target_xy is not None and not (math.isfinite(target_radius) and target_radius > 0):
+        raise RenderError(f"target_radius must be finite and positive, got {target_radius!r}")
     if camera is not None:
         check_camera(model, camera)
     if release_time is not None and not math.isfinite(release_time):
@@ -381,6 +400,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     left = summary_lines(None, planned, simulated) if overlay is None else [str(s) for s in overlay]
     legend = ([("planned landing", PLANNED_RGBA)] if planned is not None else []) + \
              ([("simulated landing", SIMULATED_RGBA)] if simulated is not None else []) + \
+             ([("target", TARGET_RGBA)] if target_xy is not None else []) + \
              [("ball trail", TRAIL_RGBA)]
     text = Overlay(width, height, left, legend)
 
@@ -388,6 +408,9 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
         points = [np.concatenate(extent)] if extent else []
         points += [ball_xyz, np.zeros((1, 3))]
         points += [np.array([[*xy, 0.0]]) for xy in (planned, simulated) if xy is not None]
+        if target_xy is not None:
+            points.append(np.array([[target_xy[0] + dx, target_xy[1] + dy, 0.0] for dx, dy in
+                                    ((target_radius, 0), (-target_radius, 0), (0, target_radius), (0, -target_radius))]))
         view = fit_camera(np.concatenate(points), direction, fovy=float(model.vis.global_.fovy),
                           aspect=width / height, top=text.top_fraction, bottom=text.bottom_fraction)
         cam = view.to_mjv()
@@ -433,6 +456,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                     _add_trail(scene, np.array(trail), trail_radius)
                 if ball_rgba is not None:
                     _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (ball_radius,) * 3, ball_xyz[k], ball_rgba)
+                if target_xy is not None:
+                    _add_target(scene, target_xy, target_radius, 0.1 * marker_scale)
                 if planned is not None:
                     _add_marker(scene, planned, marker_scale, planned=True)
                 if simulated is not None:

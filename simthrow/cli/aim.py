@@ -1,0 +1,149 @@
+"""``simthrow aim``: throw at a target. Solve for a release state that lands on it (least trajectory
+duration, or with --robust least release-timing sensitivity), plan the Ruckig trajectory, simulate
+it in MuJoCo and report the simulated landing against the target; or, with --targets FILE, aim at
+every target of a CSV file in parallel and write a table."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from simthrow.cli.common import CliError, add_arm_options, arm_from_args, fmt_vec, positive_int, positive_limits
+from simthrow.cli.video import add_video_options, video_kwargs, video_path
+from simthrow.experiments.parallel import BACKENDS, default_jobs
+from simthrow.io import atomic_write, to_json
+from simthrow.pipeline.aim import MISS_TOL, AimReport, aim_targets, aim_throw, read_targets
+from simthrow.pipeline.validate import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.simulate.rollout import INTEGRATORS
+
+
+def target_point(text: str) -> tuple:
+    """``X,Y`` in metres."""
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        x, y = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y in metres such as 2.5,1, got {text!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise argparse.ArgumentTypeError(f"target coordinates must be finite, got {text!r}")
+    return x, y
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("aim", help="throw at a target: aim, plan, simulate, report the miss",
+                       description="Find a release state whose ball lands on the target (within every KTOP "
+                       "limit), plan its Ruckig trajectory, simulate it in MuJoCo and report the simulated "
+                       "landing against the target. Among the throws that hit, the default picks the "
+                       "shortest trajectory; --robust the one whose landing moves least per second of "
+                       "release-time error.")
+    add_arm_options(p)
+    add_video_options(p)
+    where = p.add_argument_group("target")
+    where.add_argument("--target", type=target_point, metavar="X,Y", help="target on the landing plane [m]")
+    where.add_argument("--targets", metavar="FILE", help="CSV file of x,y targets [m]: aim at each, write a table")
+    where.add_argument("--out", metavar="FILE", help="with --targets: write the table to FILE (.csv, or .json)")
+    where.add_argument("--jobs", type=positive_int, metavar="N",
+                       help="with --targets: worker processes (default: the CPU count)")
+    where.add_argument("--backend", choices=BACKENDS, default="loky", help="with --targets: joblib backend")
+    p.add_argument("--accel", type=positive_limits, metavar="A",
+                   help=f"acceleration limit [rad/s^2]: one value or a comma-separated list per joint "
+                   f"(default: the model's limit file, else {DEFAULT_ACCEL:g})")
+    p.add_argument("--jerk", type=positive_limits, metavar="J",
+                   help=f"jerk limit [rad/s^3]: one value or a list (default: the model's limit file, "
+                   f"else {DEFAULT_JERK:g})")
+    p.add_argument("--robust", action="store_true",
+                   help="choose the throw least sensitive to release-time error |dd/dt| (spec section 8)")
+    sim = p.add_argument_group("simulation")
+    sim.add_argument("--timestep", type=float, metavar="DT", help="simulate with this timestep [s]")
+    sim.add_argument("--integrator", choices=sorted(INTEGRATORS), type=str.lower,
+                     help="simulate with this integrator instead of the model's")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    if (args.target is None) == (args.targets is None):
+        raise CliError("give one of --target X,Y or --targets FILE")
+    if args.targets is None and (args.out or args.jobs):
+        raise CliError("--out and --jobs go with --targets")
+    if args.targets is not None and args.video:
+        raise CliError("--video goes with --target (one throw)")
+    if args.timestep is not None and not (math.isfinite(args.timestep) and args.timestep > 0):
+        raise CliError(f"--timestep must be finite and positive, got {args.timestep}")
+    arm = arm_from_args(args)
+    if args.targets is not None:
+        return _run_many(args, arm)
+    video = video_path(args, arm.model)
+    report = aim_throw(arm, args.target, accel=args.accel, jerk=args.jerk, qdot_max=args.velocity,
+                       robust=args.robust, seed=args.seed, timestep=args.timestep, integrator=args.integrator)
+    info = None
+    if video is not None:
+        from simthrow.render.overlay import summary_lines
+        from simthrow.render.video import render_throw
+
+        r = report.validation.rollout
+        last = min(len(r.times), r.landing_index + 2)
+        lines = summary_lines(report.arm, report.target, report.validation.landing)
+        info = render_throw(r.model, r.times[:last], r.qpos[:last], video, release_time=r.release_time,
+                            simulated_landing=report.validation.landing, target=report.target,
+                            overlay=[f"aim {report.arm}: target ({report.target[0]:g}, {report.target[1]:g}) m",
+                                     f"miss {report.miss * 1e3:.3f} mm"] + lines[2:], **video_kwargs(args))
+    if args.json:
+        out = report.to_dict()
+        if info is not None:
+            out["video"] = info.to_dict()
+        print(to_json(out))
+    else:
+        print(summary(report))
+        if info is not None:
+            print(f"  video               {info.path} ({info.frames} frames {info.width}x{info.height})")
+    return 0
+
+
+def _run_many(args, arm) -> int:
+    targets = read_targets(args.targets)
+    out = args.out
+    if out is not None:
+        from pathlib import Path
+
+        parent = Path(out).resolve().parent
+        if not parent.is_dir():
+            raise CliError(f"cannot write {out!r}: folder {str(parent)!r} does not exist")
+    table = aim_targets(arm, targets, accel=args.accel, jerk=args.jerk, qdot_max=args.velocity,
+                        robust=args.robust, seed=args.seed, timestep=args.timestep, integrator=args.integrator,
+                        jobs=args.jobs or default_jobs(), backend=args.backend, progress=sys.stderr.isatty())
+    if out is not None:
+        atomic_write(out, to_json(table) + "\n" if str(out).endswith(".json") else table.to_csv())
+    if args.json:
+        print(to_json(table))
+    else:
+        print(table.to_csv(), end="")
+        hits = sum(r.hit for r in table.rows)
+        print(f"# {hits} of {len(table.rows)} targets hit (miss <= {MISS_TOL * 1e3:g} mm), "
+              f"{table.targets_per_second:.2f} targets/s on {table.jobs} jobs", file=sys.stderr)
+    return 0
+
+
+def summary(report: AimReport) -> str:
+    """A readable multi-line summary of an aimed throw."""
+    sol, v = report.validation.planned, report.validation
+    lines = [
+        f"aim arm {report.arm!r} at ({report.target[0]:g}, {report.target[1]:g}) m "
+        f"({'robust: least timing sensitivity' if report.plain is not None else 'least trajectory duration'}, "
+        f"seed {sol.seed})",
+        f"  release q           {fmt_vec(sol.q)} rad",
+        f"  release qdot        {fmt_vec(sol.qdot)} rad/s",
+        f"  planned landing     {fmt_vec(sol.landing, '{:+.6f}')} m (miss {report.aim.miss:.1e} m)",
+        f"  trajectory          {v.trajectory.duration:.4f} s, release at {v.trajectory.release_time:.4f} s, "
+        f"{'within limits' if v.within_limits else 'VIOLATES limits'}",
+        f"  simulated landing   {fmt_vec(v.landing, '{:+.6f}')} m",
+        f"  miss                {report.miss * 1e3:.4f} mm",
+        f"  timing sensitivity  {report.timing_sensitivity:.4g} m/s (landing shift per second of release-time error)",
+    ]
+    if report.plain is not None:
+        lines.append(f"  default's           {report.plain.timing_sensitivity:.4g} m/s "
+                     f"(least-duration throw, {report.plain.duration:.4f} s)")
+    lines.append(f"  solve               {report.aim.solve_time * 1e3:.1f} ms ({report.aim.hits} of "
+                 f"{report.aim.starts} local solves hit)")
+    lines.append(f"  {'PASSED' if report.passed else 'FAILED'} (within limits, miss <= {MISS_TOL * 1e3:g} mm)")
+    return "\n".join(lines)
