@@ -319,3 +319,18 @@ def test_aim_targets_writes_the_table_atomically(capsys, tmp_path):
     assert lines[0].startswith("x,y,hit,miss_m,timing_sensitivity_m_per_s")
     assert lines[1].split(",")[2] == "1" and lines[2].split(",")[2] == "0"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv", "table.csv"]  # no temporary file left
+
+
+def test_timing_objective_gradient_matches_finite_differences(aimers):
+    a = aimers("6r")
+
+    def f(x):
+        r = release_landing(a.chain, VACUUM, x).rate
+        return float(r @ r)
+
+    h = 1e-6
+    for x in a._pop[:5]:
+        value, grad = a._rate_sq_and_gradient(x)
+        assert value == pytest.approx(f(x), rel=1e-14)
+        fd = np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)])
+        np.testing.assert_allclose(grad, fd, atol=1e-7 * np.abs(fd).max())

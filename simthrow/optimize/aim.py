@@ -44,10 +44,14 @@ The hits form a (2n - 2)-dimensional set. Two criteria are offered:
 
       dd/dt = (dd/dp) v + (dd/dv) a + (dd/dw) alpha.
 
-  The objective is ``|dd/dt|^2``; its gradient would need second derivatives of the flight model,
-  which the flight-model seam does not offer (a drag model has none in closed form), so it is
-  taken by central differences of the exact first-order quantity (step 1e-6 in x, error about
-  1e-10 relative). The constraints keep their exact gradients.
+  Equivalently ``dd/dt = (dd/dq) qdot`` (a release-time shift moves q by qdot dt and, with zero
+  joint acceleration, leaves qdot unchanged). The objective is ``|dd/dt|^2``. Its gradient needs
+  second derivatives of the landing, which the flight-model seam does not offer (a drag model has
+  none in closed form). By the symmetry of the Hessian, ``d rate / dx_j`` is the derivative of the
+  exact ``dd/dx_j`` along the direction e = (qdot, 0), plus ``dd/dq_j`` for the qdot columns, so one
+  central difference of the exact landing Jacobian along e (two evaluations, step 1e-6 rad in q,
+  truncation error about 1e-12 relative) gives the whole gradient. The constraints keep their
+  exact gradients.
 
   With acceleration limits only (no jerk limit) the joint acceleration jumps from +a to -a at the
   release, so dd/dt is one-sided there; the formula above is then the mean of the two sides.
@@ -101,7 +105,7 @@ DURATION_TIE_BREAK = 1e-3
 """[s] Weight of the mean squared normalised joint speed added to the duration criterion."""
 
 FD_STEP = 1e-6
-"""[rad, rad/s] Central-difference step of the timing-sensitivity gradient."""
+"""[rad] Length of the central-difference step along (qdot, 0) of the timing-sensitivity gradient."""
 
 SLSQP_TOL = 1e-10
 """SLSQP's accuracy: its stopping test on the objective change and the constraint violation."""
@@ -399,19 +403,27 @@ class Aimer:
             self._val = release_landing(self.chain, self.flight, x)
         return self._val
 
-    def _rate_sq(self, x) -> float:
-        r = release_landing(self.chain, self.flight, x).rate
-        val = float(r @ r)
-        return val if math.isfinite(val) else _INVALID
-
     def _rate_sq_and_gradient(self, x):
-        f = self._rate_sq(x)
-        g = np.empty_like(x)
-        for i in range(x.size):
-            e = np.zeros_like(x)
-            e[i] = FD_STEP
-            g[i] = (self._rate_sq(x + e) - self._rate_sq(x - e)) / (2.0 * FD_STEP)
-        return f, g
+        """|dd/dt|^2 and its gradient. With rate = (dd/dq) qdot, d rate / dx is the derivative of
+        the exact landing Jacobian along e = (qdot, 0) (the Hessian is symmetric), plus dd/dq in
+        the qdot columns: one central difference of the exact Jacobian along one direction."""
+        n = self.n
+        r = release_landing(self.chain, self.flight, x)
+        if not r.valid:
+            return _INVALID, np.zeros_like(x)
+        f = float(r.rate @ r.rate)
+        speed = float(np.linalg.norm(x[n:]))
+        if speed == 0.0:  # at rest the rate is 0, a minimum
+            return f, np.zeros_like(x)
+        eps = FD_STEP / speed
+        e = np.concatenate([x[n:], np.zeros(n)]) * eps
+        plus = release_landing(self.chain, self.flight, x + e)
+        minus = release_landing(self.chain, self.flight, x - e)
+        if not (plus.valid and minus.valid):
+            return f, np.zeros_like(x)
+        d_rate = (plus.d_dx - minus.d_dx) / (2.0 * eps)
+        d_rate[:, n:] += r.d_dx[:, :n]
+        return f, 2.0 * (r.rate @ d_rate)
 
     # --- guesses ----------------------------------------------------------------------------------
     def _rotated(self, azimuth: float):
@@ -513,7 +525,14 @@ class Aimer:
             size = 2 * self.n
             y0 = x0
             bounds = list(zip(lower, upper))
-            fun = self._rate_sq_and_gradient
+            # scaled to about 1 at the start: SLSQP's stopping test compares objective changes
+            # with the same accuracy as the constraint violation
+            scale = 1.0 / (1.0 + self._rate_sq_and_gradient(x0)[0])
+
+            def fun(y):
+                f, g = self._rate_sq_and_gradient(y)
+                return scale * f, scale * g
+
             cons = self._constraints(target, duration=False)
         res = minimize(fun, y0, jac=True, method="SLSQP", bounds=bounds, constraints=cons,
                        options={"maxiter": maxiter, "ftol": SLSQP_TOL})
