@@ -334,3 +334,27 @@ def test_timing_objective_gradient_matches_finite_differences(aimers):
         assert value == pytest.approx(f(x), rel=1e-14)
         fd = np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)])
         np.testing.assert_allclose(grad, fd, atol=1e-7 * np.abs(fd).max())
+
+
+def test_video_draws_the_target_ring(simulated, tmp_path, monkeypatch):
+    import imageio_ffmpeg
+
+    from simthrow.render import video
+    from simthrow.render.video import render_throw
+
+    rep = simulated("rr", (2.5, 0.0))
+    r = rep.validation.rollout
+    last = r.landing_index + 2
+
+    def red_pixels():
+        path = render_throw(r.model, r.times[:last], r.qpos[:last], tmp_path / "t.mp4", fps=5, width=320,
+                            height=240, tail=0.0, overlay=[], simulated_landing=rep.validation.landing,
+                            target=rep.target).path
+        frames = imageio_ffmpeg.read_frames(str(path))
+        w, h = next(frames)["size"]
+        f = np.frombuffer(list(frames)[-1], np.uint8).reshape(h, w, 3).astype(int)
+        return int(((f[..., 0] > 150) & (f[..., 1] < 80) & (f[..., 2] < 80)).sum())
+
+    with_ring = red_pixels()
+    monkeypatch.setattr(video, "_add_target", lambda *a, **k: None)  # same frame and legend, no ring
+    assert with_ring > red_pixels() + 30

@@ -78,16 +78,13 @@ def run(args) -> int:
                        robust=args.robust, seed=args.seed, timestep=args.timestep, integrator=args.integrator)
     info = None
     if video is not None:
-        from simthrow.render.overlay import summary_lines
         from simthrow.render.video import render_throw
 
         r = report.validation.rollout
         last = min(len(r.times), r.landing_index + 2)
-        lines = summary_lines(report.arm, report.target, report.validation.landing)
         info = render_throw(r.model, r.times[:last], r.qpos[:last], video, release_time=r.release_time,
                             simulated_landing=report.validation.landing, target=report.target,
-                            overlay=[f"aim {report.arm}: target ({report.target[0]:g}, {report.target[1]:g}) m",
-                                     f"miss {report.miss * 1e3:.3f} mm"] + lines[2:], **video_kwargs(args))
+                            overlay=overlay_lines(report), **video_kwargs(args))
     if args.json:
         out = report.to_dict()
         if info is not None:
@@ -122,6 +119,17 @@ def _run_many(args, arm) -> int:
         print(f"# {hits} of {len(table.rows)} targets hit (miss <= {MISS_TOL * 1e3:g} mm), "
               f"{table.targets_per_second:.2f} targets/s on {table.jobs} jobs", file=sys.stderr)
     return 0
+
+
+def overlay_lines(report: AimReport) -> list:
+    """The text lines of an aimed throw's video."""
+    (tx, ty), (lx, ly) = report.target, report.validation.landing
+    how = "robust: least timing sensitivity" if report.plain is not None else "least trajectory duration"
+    return [f"aim {report.arm} at ({tx:g}, {ty:g}) m ({how})",
+            f"landed at ({lx:.4f}, {ly:.4f}) m",
+            f"miss {report.miss * 1e3:.3f} mm",
+            f"timing sensitivity {report.timing_sensitivity:.2g} m/s"
+            + (f" (default {report.plain.timing_sensitivity:.3g})" if report.plain is not None else "")]
 
 
 def summary(report: AimReport) -> str:
