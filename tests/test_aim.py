@@ -357,4 +357,4 @@ def test_video_draws_the_target_ring(simulated, tmp_path, monkeypatch):
 
     with_ring = red_pixels()
     monkeypatch.setattr(video, "_add_target", lambda *a, **k: None)  # same frame and legend, no ring
-    assert with_ring > red_pixels() + 30
+    assert with_ring > red_pixels() + 40

@@ -457,7 +457,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                 if ball_rgba is not None:
                     _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (ball_radius,) * 3, ball_xyz[k], ball_rgba)
                 if target_xy is not None:
-                    _add_target(scene, target_xy, target_radius, 0.1 * marker_scale)
+                    _add_target(scene, target_xy, target_radius, 0.25 * marker_scale)
                 if planned is not None:
                     _add_marker(scene, planned, marker_scale, planned=True)
                 if simulated is not None:
