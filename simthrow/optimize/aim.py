@@ -366,14 +366,17 @@ class Aimer:
     each. Results depend only on (problem, flight, seed, population, starts) and the target.
     """
 
-    def __init__(self, problem: ThrowProblem, flight: FlightModel = VACUUM, *, seed: int = 0,
+    def __init__(self, problem: ThrowProblem, flight: FlightModel | None = None, *, seed: int = 0,
                  population: int = 2000, starts: int = 3):
+        """flight: the flight model the landings are computed with (None: the problem's, or the
+        vacuum); seed, population: of the random guesses; starts: local solves per target."""
         if problem.kind is not ProblemKind.KTOP:
             raise InputError("aiming needs the KTOP (Eq. 16): give an acceleration limit")
         if starts < 1 or population < 1:
             raise InputError(f"starts and population must be >= 1, got {starts} and {population}")
         self.problem = problem
-        self.flight = flight
+        # the problem's own flight model where it has one, else the study's vacuum
+        self.flight = flight if flight is not None else getattr(problem, "flight", VACUUM)
         self.seed = int(seed)
         self.starts = int(starts)
         self.chain = problem.chain
