@@ -21,6 +21,8 @@ import time
 import numpy as np
 
 from simthrow.model.arm import Arm
+from simthrow.model.limits import LimitOverrides
+from simthrow.pipeline.config import ThrowConfig
 from simthrow.optimize.aim import AimCriterion
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline.aim import aim_targets, aimer_for, choose
@@ -54,7 +56,7 @@ def main() -> None:
     targets = targets_for(arm, args.targets, args.seed)
     load_before = os.getloadavg()
     t0 = time.perf_counter()
-    aimer = aimer_for(arm, accel=10.0, jerk=100.0)
+    aimer = aimer_for(arm, ThrowConfig(limits=LimitOverrides(accel=10.0, jerk=100.0)))
     build = time.perf_counter() - t0
     choose(aimer, targets[0], robust=True)  # warm-up
     out = {"benchmark": "aim", "arm": arm.name, "targets": len(targets), "accel": 10.0, "jerk": 100.0,
@@ -77,7 +79,7 @@ def main() -> None:
     if not args.no_batch:
         batch = {}
         for jobs in (1, 2):
-            table = aim_targets(arm, targets, jobs=jobs)
+            table = aim_targets(arm, targets, ThrowConfig(limits=LimitOverrides(accel=10.0, jerk=100.0)), jobs=jobs)
             batch[f"jobs_{jobs}"] = {"targets_per_second": table.targets_per_second, "wall_s": table.wall_time,
                                      "hits": sum(r.hit for r in table.rows),
                                      "largest_miss_mm": max(r.miss for r in table.rows if r.hit) * 1e3}

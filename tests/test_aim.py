@@ -14,7 +14,8 @@ from simthrow.flight import VACUUM, VacuumFlight
 from simthrow.optimize.aim import (HIT_TOL, AimCriterion, Aimer, OutOfReachError, _release_kinematics,
                                    accel_time, reachable_speed, release_landing, throw_duration)
 from simthrow.optimize.solve import optimize, problem_for
-from simthrow.pipeline.aim import MISS_TOL, aim_targets, aim_throw, read_targets
+from simthrow.pipeline.aim import aim_targets, aim_throw, read_targets
+from simthrow.pipeline.config import DEFAULT_TOLERANCE as MISS_TOL
 from simthrow.trajectory.throw import plan_throw
 
 TARGETS = {"rr": [(2.0, 0.0), (-1.5, 0.0), (3.0, 0.0)],

@@ -13,18 +13,24 @@ from simthrow.model.limits import Limits
 from simthrow.optimize.aim import HIT_TOL, Aimer, OutOfReachError
 from simthrow.optimize.problems import ThrowProblem
 from simthrow.optimize.solve import optimize, problem_for
+from simthrow.model.limits import LimitOverrides
+from simthrow.pipeline.config import ThrowConfig
 from simthrow.pipeline.reach import reach, reach_plot
+
+
+def limits(accel, jerk):
+    return ThrowConfig(limits=LimitOverrides(accel=accel, jerk=jerk))
 
 
 @pytest.fixture(scope="module")
 def reach_rrr(arms):
-    return reach(arms["rrr"], accel=10.0, jerk=100.0, azimuths=8)
+    return reach(arms["rrr"], limits(10.0, 100.0), azimuths=8)
 
 
 @pytest.mark.parametrize("name,accel,jerk", [("rr", 10.0, 100.0), ("rrr", 1.5, 20.0), ("6r", 10.0, 100.0)])
 def test_greatest_reach_equals_the_ktop_optimum(arms, name, accel, jerk):
     ktop = optimize(arms[name], "ktop", accel=accel, jerk=jerk).distance
-    rm = reach(arms[name], accel=accel, jerk=jerk, azimuths=4)
+    rm = reach(arms[name], limits(accel, jerk), azimuths=4)
     assert rm.greatest_overall == pytest.approx(ktop, rel=1e-6)
     assert np.all(rm.greatest <= ktop * (1 + 1e-9))  # nothing beats the global optimum
 
@@ -44,7 +50,7 @@ def test_restricted_yaw_range_breaks_the_symmetry(arms, reach_rrr):
     lim = arm.limits
     q_min, q_max = lim.q_min.copy(), lim.q_max.copy()
     q_min[0], q_max[0] = -math.pi / 4, math.pi / 4
-    prob = ThrowProblem(arm.chain, Limits(q_min, q_max, lim.qdot_max, accel=10.0, jerk=100.0), kind="ktop")
+    prob = ThrowProblem(arm.chain, Limits(q_min, q_max, lim.velocity, accel=10.0, jerk=100.0), kind="ktop")
     a = Aimer(prob)
     greatest = [a.ray_reach(k * math.pi / 4).greatest for k in range(3)]
     assert greatest[1] == pytest.approx(reach_rrr.greatest_overall, rel=1e-6)
@@ -62,14 +68,14 @@ def test_targets_inside_the_reach_are_hit_and_beyond_it_missed(arms, reach_rrr):
 
 
 def test_planar_arm_reaches_along_its_plane_both_ways(arms):
-    rm = reach(arms["rr"], accel=10.0, jerk=100.0)
+    rm = reach(arms["rr"], limits(10.0, 100.0))
     assert rm.planar and len(rm.azimuths) == 2
     # the RR is mirror-symmetric in x (joint 1 turns +-360 deg): both ways reach equally far
     assert rm.greatest[0] == pytest.approx(rm.greatest[1], rel=1e-9)
 
 
 def test_sensitivity_map_robust_never_above_default(arms):
-    rm = reach(arms["rr"], accel=10.0, jerk=100.0, sensitivity_map=True, rings=(0.3, 0.8))
+    rm = reach(arms["rr"], limits(10.0, 100.0), sensitivity_map=True, rings=(0.3, 0.8))
     assert len(rm.map_targets) == 4
     ok = np.isfinite(rm.map_robust)
     assert ok.all()

@@ -9,12 +9,14 @@ import argparse
 import math
 import sys
 
-from simthrow.cli.common import CliError, add_arm_options, arm_from_args, fmt_vec, positive_int, positive_limits
+from simthrow.cli.common import (CliError, add_arm_options, add_limit_options, arm_from_args, fmt_vec,
+                                 limits_from_args, positive_int, positive_number)
 from simthrow.cli.video import add_video_options, video_kwargs, video_path
 from simthrow.experiments.parallel import BACKENDS, default_jobs
 from simthrow.io import atomic_write, to_json
-from simthrow.pipeline.aim import MISS_TOL, AimReport, aim_targets, aim_throw, read_targets
-from simthrow.pipeline.validate import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.pipeline.aim import AimReport, aim_targets, aim_throw, read_targets
+from simthrow.pipeline.config import DEFAULT_TOLERANCE, ThrowConfig
 from simthrow.simulate.rollout import INTEGRATORS
 
 
@@ -36,8 +38,12 @@ def add_parser(sub) -> None:
                        "limit), plan its Ruckig trajectory, simulate it in MuJoCo and report the simulated "
                        "landing against the target. Among the throws that hit, the default picks the "
                        "shortest trajectory; --robust the one whose landing moves least per second of "
-                       "release-time error.")
+                       "release-time error. Exit code 0: the simulated ball lands within the tolerance of the "
+                       "target and the trajectory within its limits; 1: it does not; 2: bad input or a "
+                       "target out of reach.")
     add_arm_options(p)
+    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
+                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
     add_video_options(p)
     where = p.add_argument_group("target")
     where.add_argument("--target", type=target_point, metavar="X,Y", help="target on the landing plane [m]")
@@ -46,16 +52,13 @@ def add_parser(sub) -> None:
     where.add_argument("--jobs", type=positive_int, metavar="N",
                        help="with --targets: worker processes (default: the CPU count)")
     where.add_argument("--backend", choices=BACKENDS, default="loky", help="with --targets: joblib backend")
-    p.add_argument("--accel", type=positive_limits, metavar="A",
-                   help=f"acceleration limit [rad/s^2]: one value or a comma-separated list per joint "
-                   f"(default: the model's limit file, else {DEFAULT_ACCEL:g})")
-    p.add_argument("--jerk", type=positive_limits, metavar="J",
-                   help=f"jerk limit [rad/s^3]: one value or a list (default: the model's limit file, "
-                   f"else {DEFAULT_JERK:g})")
+    p.add_argument("--tolerance", type=positive_number, default=DEFAULT_TOLERANCE * 1e3, metavar="MM",
+                   help=f"largest miss (and landing error against the prediction) that passes [mm] "
+                   f"(default {DEFAULT_TOLERANCE * 1e3:g})")
     p.add_argument("--robust", action="store_true",
                    help="choose the throw least sensitive to release-time error |dd/dt| (spec section 8)")
     sim = p.add_argument_group("simulation")
-    sim.add_argument("--timestep", type=float, metavar="DT", help="simulate with this timestep [s]")
+    sim.add_argument("--timestep", type=positive_number, metavar="DT", help="simulate with this timestep [s]")
     sim.add_argument("--integrator", choices=sorted(INTEGRATORS), type=str.lower,
                      help="simulate with this integrator instead of the model's")
     p.set_defaults(run=run)
@@ -68,14 +71,13 @@ def run(args) -> int:
         raise CliError("--out and --jobs go with --targets")
     if args.targets is not None and args.video:
         raise CliError("--video goes with --target (one throw)")
-    if args.timestep is not None and not (math.isfinite(args.timestep) and args.timestep > 0):
-        raise CliError(f"--timestep must be finite and positive, got {args.timestep}")
+    config = ThrowConfig(limits=limits_from_args(args), seed=args.seed, timestep=args.timestep,
+                         integrator=args.integrator, tolerance=args.tolerance * 1e-3)
     arm = arm_from_args(args)
     if args.targets is not None:
-        return _run_many(args, arm)
+        return _run_many(args, arm, config)
     video = video_path(args, arm.model)
-    report = aim_throw(arm, args.target, accel=args.accel, jerk=args.jerk, qdot_max=args.velocity,
-                       robust=args.robust, seed=args.seed, timestep=args.timestep, integrator=args.integrator)
+    report = aim_throw(arm, args.target, config, robust=args.robust)
     info = None
     if video is not None:
         from simthrow.render.video import render_throw
@@ -94,10 +96,10 @@ def run(args) -> int:
         print(summary(report))
         if info is not None:
             print(f"  video               {info.path} ({info.frames} frames {info.width}x{info.height})")
-    return 0
+    return 0 if report.passed else 1
 
 
-def _run_many(args, arm) -> int:
+def _run_many(args, arm, config: ThrowConfig) -> int:
     targets = read_targets(args.targets)
     out = args.out
     if out is not None:
@@ -106,9 +108,8 @@ def _run_many(args, arm) -> int:
         parent = Path(out).resolve().parent
         if not parent.is_dir():
             raise CliError(f"cannot write {out!r}: folder {str(parent)!r} does not exist")
-    table = aim_targets(arm, targets, accel=args.accel, jerk=args.jerk, qdot_max=args.velocity,
-                        robust=args.robust, seed=args.seed, timestep=args.timestep, integrator=args.integrator,
-                        jobs=args.jobs or default_jobs(), backend=args.backend, progress=sys.stderr.isatty())
+    table = aim_targets(arm, targets, config, robust=args.robust, jobs=args.jobs or default_jobs(),
+                        backend=args.backend, progress=sys.stderr.isatty())
     if out is not None:
         atomic_write(out, to_json(table) + "\n" if str(out).endswith(".json") else table.to_csv())
     if args.json:
@@ -116,7 +117,7 @@ def _run_many(args, arm) -> int:
     else:
         print(table.to_csv(), end="")
         hits = sum(r.hit for r in table.rows)
-        print(f"# {hits} of {len(table.rows)} targets hit (miss <= {MISS_TOL * 1e3:g} mm), "
+        print(f"# {hits} of {len(table.rows)} targets hit (miss <= {config.tolerance * 1e3:g} mm), "
               f"{table.targets_per_second:.2f} targets/s on {table.jobs} jobs", file=sys.stderr)
     return 0
 
@@ -153,5 +154,9 @@ def summary(report: AimReport) -> str:
                      f"(least-duration throw, {report.plain.duration:.4f} s)")
     lines.append(f"  solve               {report.aim.solve_time * 1e3:.1f} ms ({report.aim.hits} of "
                  f"{report.aim.starts} local solves hit)")
-    lines.append(f"  {'PASSED' if report.passed else 'FAILED'} (within limits, miss <= {MISS_TOL * 1e3:g} mm)")
+    failed = [f"{c.name} {c.value:.4g} {c.unit} (bound {c.bound:g})" for c in report.validation.verdict.failed()]
+    if report.miss > report.tolerance:
+        failed.append(f"miss {report.miss:.4g} m (bound {report.tolerance:g})")
+    lines.append("  verdict             " + ("PASSED" if not failed else "FAILED: " + "; ".join(failed))
+                 + f" (miss and landing error bound {report.tolerance * 1e3:g} mm)")
     return "\n".join(lines)

@@ -8,11 +8,12 @@ import math
 import sys
 from pathlib import Path
 
-from simthrow.cli.common import CliError, add_arm_options, arm_from_args, positive_int, positive_limits
+from simthrow.cli.common import CliError, add_arm_options, add_limit_options, arm_from_args, limits_from_args, positive_int
 from simthrow.experiments.parallel import default_jobs
 from simthrow.io import atomic_write, to_json
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.pipeline.config import ThrowConfig
 from simthrow.pipeline.reach import DEFAULT_AZIMUTHS, ReachMap, reach, reach_plot
-from simthrow.pipeline.validate import DEFAULT_ACCEL, DEFAULT_JERK
 
 
 def add_parser(sub) -> None:
@@ -22,10 +23,8 @@ def add_parser(sub) -> None:
                        "timing sensitivity |dd/dt| of the robust and of the default aimed throw over a grid of "
                        "targets inside the reach.")
     add_arm_options(p)
-    p.add_argument("--accel", type=positive_limits, metavar="A",
-                   help=f"acceleration limit [rad/s^2] (default: the model's limit file, else {DEFAULT_ACCEL:g})")
-    p.add_argument("--jerk", type=positive_limits, metavar="J",
-                   help=f"jerk limit [rad/s^3] (default: the model's limit file, else {DEFAULT_JERK:g})")
+    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
+                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
     p.add_argument("--azimuths", type=positive_int, default=DEFAULT_AZIMUTHS, metavar="K",
                    help=f"number of azimuths over the full turn (default {DEFAULT_AZIMUTHS}; a planar arm has 2)")
     p.add_argument("--plot", metavar="PATH", help="write a PNG of the reach and the timing-sensitivity map")
@@ -43,8 +42,7 @@ def run(args) -> int:
             raise CliError(f"--plot writes a PNG: give a path ending in .png, got {args.plot!r}")
         if not plot.resolve().parent.is_dir():
             raise CliError(f"cannot write {args.plot!r}: folder {str(plot.resolve().parent)!r} does not exist")
-    rm = reach(arm, accel=args.accel, jerk=args.jerk, qdot_max=args.velocity, seed=args.seed,
-               azimuths=args.azimuths, sensitivity_map=bool(args.map or plot), jobs=args.jobs or default_jobs(),
+    rm = reach(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed), azimuths=args.azimuths, sensitivity_map=bool(args.map or plot), jobs=args.jobs or default_jobs(),
                progress=sys.stderr.isatty())
     if plot is not None:
         atomic_write(plot, reach_plot(rm))

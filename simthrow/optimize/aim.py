@@ -384,13 +384,13 @@ class Aimer:
         self.planar = _planar(self.chain)
         self.yaw = _yaw_sign(self.chain)
         lim = problem.limits
-        self._t_max = float(np.max(accel_time(lim.qdot_max, lim.accel, lim.jerk)))
+        self._t_max = float(np.max(accel_time(lim.velocity, lim.accel, lim.jerk)))
         rng = np.random.default_rng([self.seed, 12])
         cands = problem.random_states(rng, int(population))
         q, qdot = problem.split(cands)
         st = self.chain.state(q, qdot)
         w = np.einsum("nk,nkc->nc", qdot, st.axes)
-        land = flight.landing(st.position, st.velocity, w)
+        land = self.flight.landing(st.position, st.velocity, w)
         keep = np.asarray(land.valid, dtype=bool)
         self._pop = cands[keep]
         self._pop_landing = np.asarray(land.point)[keep]
@@ -508,7 +508,7 @@ class Aimer:
         prob = self.problem
         lower, upper = prob.lower, prob.upper
         x0 = np.clip(np.asarray(x0, dtype=float), lower, upper)
-        qdmax = prob.limits.qdot_max
+        qdmax = prob.limits.velocity
         if criterion is AimCriterion.DURATION:
             size = 2 * self.n + 1
             s0 = float(np.max(accel_time(x0[self.n:], prob.limits.accel, prob.limits.jerk)))
@@ -551,7 +551,7 @@ class Aimer:
             return False, math.inf, math.inf
         miss = float(np.linalg.norm(r.point - target))
         if criterion is AimCriterion.DURATION:
-            u = x[self.n:] / self.problem.limits.qdot_max
+            u = x[self.n:] / self.problem.limits.velocity
             value = throw_duration(self.problem, x[self.n:]) / 2.0 + DURATION_TIE_BREAK / self.n * float(u @ u)
         else:
             value = float(r.rate @ r.rate)
@@ -701,8 +701,6 @@ def aimed_solution(arm_name: str, joint_names, problem: ThrowProblem, flight: Fl
     return ThrowSolution(
         arm=arm_name, problem=ProblemKind.KTOP.value, distance=float(np.linalg.norm(r.point)),
         q=tuple(q), qdot=tuple(qdot), release_position=tuple(r.p), release_velocity=tuple(r.v),
-        landing=tuple(r.point), flight_time=r.time, joint_names=tuple(joint_names),
-        q_min=tuple(lim.q_min), q_max=tuple(lim.q_max), qdot_max=tuple(lim.qdot_max),
-        accel=tuple(lim.accel), jerk=None if lim.jerk is None else tuple(lim.jerk),
+        landing=tuple(r.point), flight_time=r.time, joint_names=tuple(joint_names), limits=lim,
         displacement=tuple(problem.displacement(qdot)), procedure=f"aim-{result.criterion}", seed=seed,
         iterations=result.iterations, solve_time=result.solve_time)

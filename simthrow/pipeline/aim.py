@@ -3,9 +3,11 @@ with the target.
 
 :func:`aim_throw` solves the aiming problem of :mod:`simthrow.optimize.aim` (least trajectory
 duration, or with ``robust`` least release-timing sensitivity), packages the release as a KTOP
-:class:`simthrow.optimize.solution.ThrowSolution` and hands it to :func:`simthrow.pipeline.validate.validate`,
-which plans the Ruckig trajectory, checks every limit along it and runs it in MuJoCo. The miss is
-the distance between the simulated landing and the target [m].
+:class:`simthrow.optimize.solution.ThrowSolution` and hands it to :func:`simthrow.pipeline.plan` (which plans the
+Ruckig trajectory and checks every limit along it) and :func:`simthrow.pipeline.run` (MuJoCo). The
+miss is the distance between the simulated landing and the target [m]; the throw passes when the
+validation's verdict does (landing within ``config.tolerance`` of the prediction, trajectory within
+its limits) and the miss is within the same tolerance.
 
 ``robust`` solves both criteria for the same target: the default criterion's throw (its timing
 sensitivity is reported as ``plain_timing_sensitivity``) is also a starting point of the robust
@@ -15,7 +17,8 @@ more sensitive than the default's.
 :func:`aim_targets` aims at many targets in parallel (joblib through
 :func:`simthrow.experiments.parallel.run_tasks`; one :class:`Aimer` per batch of targets, so the
 random population is drawn once per batch from the same seed: every target's answer depends only
-on the seed and the target, never on the batching or the number of workers).
+on the seed and the target, never on the batching or the number of workers). The workers get the arm
+with its MjSpec as MJCF text (an MjSpec does not pickle); one job runs in this process.
 """
 
 from __future__ import annotations
@@ -31,18 +34,13 @@ from pathlib import Path
 import numpy as np
 
 from simthrow.errors import InputError, SimthrowError
-from simthrow.flight import VACUUM
-from simthrow.flight.base import FlightModel
 from simthrow.io import jsonable
 from simthrow.model.arm import Arm
-from simthrow.model.scene import with_ball
+from simthrow.model.limits import resolve_limits
 from simthrow.optimize.aim import AimCriterion, AimResult, Aimer, OutOfReachError, aimed_solution
-from simthrow.optimize.solve import problem_for
-from simthrow.pipeline.validate import ValidationReport, check_scene, trajectory_limits, validate
-
-MISS_TOL = 1e-3
-"""[m] Largest simulated miss of a passed aimed throw (in vacuum the simulation lands within a few
-hundredths of a millimetre of the prediction, docs/validation.md)."""
+from simthrow.optimize.problems import ProblemKind, ThrowProblem
+from simthrow.pipeline.config import ThrowConfig
+from simthrow.pipeline.throw import ValidationReport, plan, run
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,7 +51,8 @@ class AimReport:
     (:class:`AimResult`, predicted landing and timing sensitivity); plain: with robust, the default
     criterion's release for the same target (else None); validation: planning and simulation of the
     chosen release; miss [m]: |simulated landing - target|; flight: the flight model's parameters;
-    passed: the trajectory is within every limit and the miss is at most MISS_TOL.
+    tolerance [m]: the bound of the validation and of the miss; passed: the validation's verdict
+    passed and the miss is within the tolerance.
     """
 
     arm: str
@@ -64,6 +63,7 @@ class AimReport:
     validation: ValidationReport
     miss: float
     flight: dict
+    tolerance: float
     passed: bool
 
     @property
@@ -83,16 +83,16 @@ class AimReport:
                                                      "iterations": self.aim.iterations,
                                                      "solve_time": self.aim.solve_time},
                     "torques": v["torques"], "within_torque_limits": v["within_torque_limits"],
-                    "timings": v["timings"], "passed": self.passed})
+                    "timings": v["timings"], "verdict": v["verdict"], "tolerance": self.tolerance,
+                    "passed": self.passed})
         return jsonable(out)
 
 
-def aimer_for(arm: Arm, *, accel=None, jerk=None, qdot_max=None, flight: FlightModel = VACUUM,
-              seed: int = 0) -> Aimer:
-    """The :class:`Aimer` of an arm's KTOP under the limits a validated throw uses
-    (:func:`simthrow.pipeline.validate.trajectory_limits`)."""
-    accel, jerk = trajectory_limits(arm, accel, jerk)
-    return Aimer(problem_for(arm, "ktop", accel=accel, jerk=jerk, qdot_max=qdot_max), flight, seed=seed)
+def aimer_for(arm: Arm, config: ThrowConfig = ThrowConfig()) -> Aimer:
+    """The :class:`Aimer` of an arm's KTOP under the limits a planned throw of ``config`` uses
+    (:func:`simthrow.model.limits.resolve_limits`, purpose "trajectory"), with its flight model and seed."""
+    limits = resolve_limits(arm.limits, config.limits, purpose="trajectory")
+    return Aimer(ThrowProblem(arm.chain, limits, kind=ProblemKind.KTOP), config.flight, seed=config.seed)
 
 
 def choose(aimer: Aimer, target, robust: bool = False) -> tuple:
@@ -111,30 +111,26 @@ def choose(aimer: Aimer, target, robust: bool = False) -> tuple:
     return robust_result, plain
 
 
-def aim_throw(arm: Arm, target, *, accel=None, jerk=None, qdot_max=None, robust: bool = False,
-              seed: int = 0, flight: FlightModel = VACUUM, timestep: float | None = None,
-              integrator: str | None = None, release_offset: int = 0,
-              aimer: Aimer | None = None) -> AimReport:
+def aim_throw(arm: Arm, target, config: ThrowConfig = ThrowConfig(), *, robust: bool = False,
+              release_offset: int = 0, aimer: Aimer | None = None) -> AimReport:
     """Aim at ``target`` (x, y) [m], plan the trajectory and simulate the throw.
 
-    accel [rad/s^2], jerk [rad/s^3], qdot_max [rad/s]: limits as for validate; robust: least
-    timing sensitivity instead of least duration; seed: of the random guesses; flight: the flight
-    model the aim is computed with; timestep, integrator, release_offset: as for validate;
-    aimer: a ready :class:`Aimer` of this arm and these limits (many targets).
+    config: limits, seed (of the random guesses), flight model, simulation settings and tolerance
+    (its ``video`` is ignored: the aimed throw's video is rendered by the caller, with the target);
+    robust: least timing sensitivity instead of least duration; release_offset: as for
+    :func:`simthrow.pipeline.run`; aimer: a ready :class:`Aimer` of this arm and config (many targets).
     Raises OutOfReachError (an InfeasibleError) for a target the arm cannot hit.
     """
-    arm = with_ball(arm)
-    check_scene(arm, timestep, integrator)
+    config = config.with_(video=None)
     if aimer is None:
-        aimer = aimer_for(arm, accel=accel, jerk=jerk, qdot_max=qdot_max, flight=flight, seed=seed)
+        aimer = aimer_for(arm, config)
     chosen, plain = choose(aimer, target, robust)
     solution = aimed_solution(arm.name, arm.joint_names, aimer.problem, aimer.flight, chosen, seed=aimer.seed)
-    report = validate(arm, solution=solution, timestep=timestep, integrator=integrator,
-                      release_offset=release_offset)
+    report = run(arm, config, planned=plan(arm, config, solution=solution), release_offset=release_offset)
     miss = float(np.linalg.norm(report.landing - np.asarray(chosen.target)))
     return AimReport(arm=arm.name, target=chosen.target, criterion=chosen.criterion, aim=chosen, plain=plain,
-                     validation=report, miss=miss, flight=aimer.flight.to_dict(),
-                     passed=bool(report.within_limits and miss <= MISS_TOL))
+                     validation=report, miss=miss, flight=aimer.flight.to_dict(), tolerance=config.tolerance,
+                     passed=bool(report.passed and miss <= config.tolerance))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -216,49 +212,67 @@ def read_targets(path) -> np.ndarray:
     return np.array(out)
 
 
-def _aim_batch(arm: Arm, settings: dict, targets) -> list:
-    """Aim, plan and simulate a batch of targets in a worker (one Aimer for the batch)."""
-    aimer = aimer_for(arm, accel=settings["accel"], jerk=settings["jerk"], qdot_max=settings["qdot_max"],
-                      flight=settings["flight"], seed=settings["seed"])
+@dataclass(frozen=True)
+class _PortableArm:
+    """An arm for a worker process: its fields, with the MjSpec as MJCF text."""
+
+    arm: Arm
+    spec_xml: str | None
+
+    @classmethod
+    def of(cls, arm: Arm) -> "_PortableArm":
+        return cls(dataclasses.replace(arm, spec=None), None if arm.spec is None else arm.spec.to_xml())
+
+    def get(self) -> Arm:
+        if self.spec_xml is None:
+            return self.arm
+        import mujoco
+
+        return dataclasses.replace(self.arm, spec=mujoco.MjSpec.from_string(self.spec_xml))
+
+
+def _aim_batch(portable, config: ThrowConfig, robust: bool, targets) -> list:
+    """Aim, plan and simulate a batch of targets (one Aimer for the batch)."""
+    arm = portable.get() if isinstance(portable, _PortableArm) else portable
+    aimer = aimer_for(arm, config)
     rows = []
     for target in targets:
         t0 = time.perf_counter()
         try:
-            chosen, _ = choose(aimer, target, settings["robust"])
+            chosen, _ = choose(aimer, target, robust)
         except OutOfReachError as exc:
             rows.append(TargetRow(tuple(target), False, None, None, None, time.perf_counter() - t0, str(exc)))
             continue
         solve_time = time.perf_counter() - t0
         try:
             solution = aimed_solution(arm.name, arm.joint_names, aimer.problem, aimer.flight, chosen, seed=aimer.seed)
-            rep = validate(arm, solution=solution, timestep=settings["timestep"], integrator=settings["integrator"])
+            rep = run(arm, config, planned=plan(arm, config, solution=solution))
         except SimthrowError as exc:
             rows.append(TargetRow(tuple(target), False, None, chosen.timing_sensitivity, chosen.duration,
                                   solve_time, f"simulation failed: {exc}"))
             continue
         miss = float(np.linalg.norm(rep.landing - np.asarray(target)))
-        ok = bool(rep.within_limits and miss <= MISS_TOL)
-        note = "" if ok else ("trajectory violates a limit" if not rep.within_limits else "miss above 1 mm")
+        ok = bool(rep.passed and miss <= config.tolerance)
+        note = "" if ok else ("; ".join(c.name for c in rep.verdict.failed()) or
+                              f"miss above {config.tolerance * 1e3:g} mm")
         rows.append(TargetRow(tuple(target), ok, miss, chosen.timing_sensitivity, chosen.duration, solve_time, note))
     return rows
 
 
-def aim_targets(arm: Arm, targets, *, accel=None, jerk=None, qdot_max=None, robust: bool = False,
-                seed: int = 0, flight: FlightModel = VACUUM, timestep: float | None = None,
-                integrator: str | None = None, jobs: int = 1, backend: str = "loky",
-                progress: bool = False) -> TargetTable:
+def aim_targets(arm: Arm, targets, config: ThrowConfig = ThrowConfig(), *, robust: bool = False, jobs: int = 1,
+                backend: str = "loky", progress: bool = False) -> TargetTable:
     """Aim at every target (N, 2) [m] in parallel; one row per target, in order."""
     from simthrow.experiments.parallel import batch_size, batches, run_tasks
 
     targets = np.asarray(targets, dtype=float).reshape(-1, 2)
-    arm = with_ball(arm)
-    check_scene(arm, timestep, integrator)
-    aimer_for(arm, accel=accel, jerk=jerk, qdot_max=qdot_max, flight=flight, seed=seed)  # bad limits fail here
-    settings = {"accel": accel, "jerk": jerk, "qdot_max": qdot_max, "flight": flight, "seed": seed,
-                "robust": robust, "timestep": timestep, "integrator": integrator}
-    portable = dataclasses.replace(arm, spec=None)  # the compiled model pickles, the MjSpec does not
+    config = config.with_(video=None)
+    aimer_for(arm, config)  # bad limits fail here, before any worker starts
+    if jobs == 1 and backend == "loky":
+        backend, portable = "sequential", arm
+    else:
+        portable = _PortableArm.of(arm)
     size = batch_size(len(targets), jobs, per_worker=4, largest=25)
-    tasks = [(portable, settings, [tuple(t) for t in chunk]) for chunk in batches(list(targets), size)]
+    tasks = [(portable, config, robust, [tuple(t) for t in chunk]) for chunk in batches(list(targets), size)]
     t0 = time.perf_counter()
     parts = run_tasks(_aim_batch, tasks, jobs=jobs, backend=backend, progress=progress,
                       desc=f"aim {arm.name}", total=len(targets))

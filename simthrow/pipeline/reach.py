@@ -25,12 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simthrow.flight import VACUUM
-from simthrow.flight.base import FlightModel
+from simthrow.errors import InputError
 from simthrow.io import jsonable
 from simthrow.model.arm import Arm
 from simthrow.optimize.aim import Aimer, OutOfReachError
 from simthrow.pipeline.aim import aimer_for, choose
+from simthrow.pipeline.config import ThrowConfig
 
 DEFAULT_AZIMUTHS = 24
 """Azimuths of a reach computation (every 15 deg); a planar arm has two (+x, -x)."""
@@ -101,14 +101,18 @@ def _map_batch(aimer: Aimer, targets) -> list:
     return out
 
 
-def reach(arm: Arm, *, accel=None, jerk=None, qdot_max=None, flight: FlightModel = VACUUM, seed: int = 0,
-          azimuths: int = DEFAULT_AZIMUTHS, sensitivity_map: bool = False, rings=DEFAULT_RINGS,
-          map_every: int = 2, jobs: int = 1, backend: str = "loky", progress: bool = False) -> ReachMap:
-    """Least and greatest throw distance by azimuth (and optionally the sensitivity map)."""
+def reach(arm: Arm, config: ThrowConfig = ThrowConfig(), *, azimuths: int = DEFAULT_AZIMUTHS,
+          sensitivity_map: bool = False, rings=DEFAULT_RINGS, map_every: int = 2, jobs: int = 1,
+          backend: str = "loky", progress: bool = False) -> ReachMap:
+    """Least and greatest throw distance by azimuth (and optionally the sensitivity map) under the
+    limits, flight model and seed of ``config``; azimuths: how many over the full turn."""
     from simthrow.experiments.parallel import batch_size, batches, run_tasks
 
+    if isinstance(azimuths, bool) or not isinstance(azimuths, int) or azimuths < 1:
+        raise InputError(f"azimuths must be a positive integer, got {azimuths!r}")
     t0 = time.perf_counter()
-    aimer = aimer_for(arm, accel=accel, jerk=jerk, qdot_max=qdot_max, flight=flight, seed=seed)
+    aimer = aimer_for(arm, config)
+    flight = aimer.flight
     az = np.array([0.0, math.pi]) if aimer.planar else np.arange(int(azimuths)) * (2.0 * math.pi / int(azimuths))
     size = batch_size(len(az), jobs, per_worker=2, largest=8)
     parts = run_tasks(_ray_batch, [(aimer, chunk) for chunk in batches(list(az), size)], jobs=jobs,
