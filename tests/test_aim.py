@@ -359,3 +359,23 @@ def test_video_draws_the_target_ring(simulated, tmp_path, monkeypatch):
     with_ring = red_pixels()
     monkeypatch.setattr(video, "_add_target", lambda *a, **k: None)  # same frame and legend, no ring
     assert with_ring > red_pixels() + 40
+
+
+@pytest.mark.parametrize("jerk", [100.0, None])
+def test_compiled_inequalities_match_the_problem_constraints_and_the_duration_rows(arms, rng, jerk):
+    from simthrow.optimize.aim import _inequalities
+
+    prob = problem_for(arms["6r"], "ktop", accel=[10, 8, 6, 4, 2, 1], jerk=jerk if jerk else False)
+    lim, n = prob.limits, prob.n
+    jv = lim.jerk if lim.jerk is not None else np.ones(n)
+    for x in prob.random_states(rng, 5):
+        x[n] = 1e-4  # a speed below the knee a^2/j
+        c, jac = _inequalities(x, n, lim.q_min, lim.q_max, lim.accel, jv, lim.jerk is not None, False)
+        c_ref, jac_ref = prob.constraints(x)
+        np.testing.assert_allclose(c, c_ref, atol=1e-14)
+        np.testing.assert_allclose(jac, jac_ref, atol=1e-14)
+        y = np.append(x, 0.31)
+        c, jac = _inequalities(y, n, lim.q_min, lim.q_max, lim.accel, jv, lim.jerk is not None, True)
+        vs, dvs = reachable_speed(0.31, lim.accel, lim.jerk)
+        np.testing.assert_allclose(c[2 * n:], np.concatenate([vs - x[n:], vs + x[n:]]), atol=1e-14)
+        np.testing.assert_allclose(jac[2 * n:, -1], np.concatenate([dvs, dvs]), atol=1e-14)

@@ -206,6 +206,54 @@ def _release_kinematics(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot)
     return p, v, J, dv, w, dw, A
 
 
+@njit(cache=True, fastmath=False)
+def _inequalities(y, n, q_min, q_max, accel, jerk, has_jerk, duration):
+    """Inequality rows c(y) >= 0 and their Jacobian over y = (q, qdot[, s]): Eq. 16
+    (``q - dq - q_min``, ``q_max - q - dq``, as :meth:`ThrowProblem.constraints`) and, with
+    ``duration``, the epigraph rows ``V(s) - qdot``, ``V(s) + qdot`` (as :func:`reachable_speed`)."""
+    m = 4 * n if duration else 2 * n
+    c = np.empty(m)
+    jac = np.zeros((m, y.shape[0]))
+    if duration:
+        t = y[2 * n]
+    for k in range(n):
+        qk, vk = y[k], y[n + k]
+        a = accel[k]
+        sp = abs(vk)
+        sg = 1.0 if vk > 0 else (-1.0 if vk < 0 else 0.0)
+        if not has_jerk:
+            dq, ddq = vk * vk / (2.0 * a), vk / a
+        else:
+            j = jerk[k]
+            if sp >= a * a / j:
+                dq = sp * sp / (2.0 * a) + sp * a / (2.0 * j)
+                ddq = sg * (sp / a + a / (2.0 * j))
+            else:
+                root = math.sqrt(sp / j)
+                dq = sp * root
+                ddq = sg * 1.5 * root
+        c[k] = qk - dq - q_min[k]
+        c[n + k] = q_max[k] - qk - dq
+        jac[k, k] = 1.0
+        jac[k, n + k] = -ddq
+        jac[n + k, k] = -1.0
+        jac[n + k, n + k] = -ddq
+        if duration:
+            if not has_jerk:
+                vs, dvs = a * t, a
+            elif t >= 2.0 * a / jerk[k]:
+                vs, dvs = a * (t - a / jerk[k]), a
+            else:
+                vs, dvs = jerk[k] * t * t / 4.0, jerk[k] * t / 2.0
+            c[2 * n + k] = vs - vk
+            c[3 * n + k] = vs + vk
+            jac[2 * n + k, n + k] = -1.0
+            jac[3 * n + k, n + k] = 1.0
+            jac[2 * n + k, 2 * n] = dvs
+            jac[3 * n + k, 2 * n] = dvs
+    return c, jac
+
+
 @dataclass(frozen=True, eq=False)
 class ReleaseLanding:
     """Landing of one release state x = (q, qdot) and its derivatives.
@@ -477,43 +525,28 @@ class Aimer:
     # --- one local solve ---------------------------------------------------------------------------
     def _constraints(self, target: np.ndarray, duration: bool):
         """SLSQP's equality (landing on target) and inequality (Eq. 16, and for the duration
-        criterion the epigraph rows) constraints over y = (q, qdot[, s]), evaluated together."""
+        criterion the epigraph rows, :func:`_inequalities`) constraints over y = (q, qdot[, s]),
+        evaluated together once per point."""
         n, lim = self.n, self.problem.limits
         rows = [0] if self.planar else [0, 1]
         size = 2 * n + (1 if duration else 0)
-        m = 4 * n if duration else 2 * n
-        eye = np.eye(n)
-        ineq_jac = np.zeros((m, size))
-        ineq_jac[:n, :n] = eye
-        ineq_jac[n:2 * n, :n] = -eye
-        if duration:
-            ineq_jac[2 * n:3 * n, n:2 * n] = -eye
-            ineq_jac[3 * n:, n:2 * n] = eye
+        has_jerk = lim.jerk is not None
+        jerk = lim.jerk if has_jerk else np.ones(n)
         cache = {}
 
         def evaluate(y):
             key = y.tobytes()
             if cache.get("key") == key:
                 return cache["val"]
-            x = y[: 2 * n]
-            q, qdot = x[:n], x[n:]
-            r = self._landing(x)
+            r = self._landing(y[: 2 * n])
             eq_jac = np.zeros((len(rows), size))
             if r.valid:
                 eq = r.point[rows] - target[rows]
                 eq_jac[:, : 2 * n] = r.d_dx[rows]
             else:
                 eq = np.full(len(rows), _INVALID)
-            dq, ddq = displacement_and_derivative(qdot, lim.accel, lim.jerk)
-            parts = [q - dq - lim.q_min, lim.q_max - q - dq]
-            jac = ineq_jac.copy()
-            jac[:n, n:2 * n] = -np.diag(ddq)
-            jac[n:2 * n, n:2 * n] = -np.diag(ddq)
-            if duration:
-                vs, dvs = reachable_speed(y[-1], lim.accel, lim.jerk)
-                parts += [vs - qdot, vs + qdot]
-                jac[2 * n:, -1] = np.concatenate([dvs, dvs])
-            cache["key"], cache["val"] = key, (eq, eq_jac, np.concatenate(parts), jac)
+            c, jac = _inequalities(y, n, lim.q_min, lim.q_max, lim.accel, jerk, has_jerk, duration)
+            cache["key"], cache["val"] = key, (eq, eq_jac, c, jac)
             return cache["val"]
 
         return [{"type": "eq", "fun": lambda y: evaluate(y)[0], "jac": lambda y: evaluate(y)[1]},
