@@ -38,10 +38,13 @@ def targets_for(arm: Arm, count: int, seed: int) -> np.ndarray:
     return np.stack([r * np.cos(phi), r * np.sin(phi)], axis=1)
 
 
-def stats(times) -> dict:
+def stats(times, cpu) -> dict:
+    """Wall-clock and CPU time per target [ms]. The CPU time of this process is what the solve costs
+    on an idle core; the wall time also contains waiting for other users' processes."""
     t = np.asarray(times) * 1e3
+    c = np.asarray(cpu) * 1e3
     return {"median_ms": float(np.median(t)), "mean_ms": float(t.mean()), "p90_ms": float(np.percentile(t, 90)),
-            "max_ms": float(t.max())}
+            "max_ms": float(t.max()), "cpu_median_ms": float(np.median(c)), "cpu_mean_ms": float(c.mean())}
 
 
 def main() -> None:
@@ -62,20 +65,22 @@ def main() -> None:
     out = {"benchmark": "aim", "arm": arm.name, "targets": len(targets), "accel": 10.0, "jerk": 100.0,
            "aimer_build_ms": build * 1e3}
     for criterion in AimCriterion:
-        times, misses, hits = [], [], 0
+        times, cpu, misses, hits = [], [], [], 0
         for t in targets:
-            start = time.perf_counter()
+            start, cstart = time.perf_counter(), time.process_time()
             res = aimer.aim(t, criterion, reach_on_miss=False)
             times.append(time.perf_counter() - start)
+            cpu.append(time.process_time() - cstart)
             misses.append(res.miss)
             hits += 1
-        out[criterion.value] = {**stats(times), "hits": hits, "largest_predicted_miss_m": float(max(misses))}
-    rob = []
+        out[criterion.value] = {**stats(times, cpu), "hits": hits, "largest_predicted_miss_m": float(max(misses))}
+    rob, rob_cpu = [], []
     for t in targets:
-        start = time.perf_counter()
+        start, cstart = time.perf_counter(), time.process_time()
         choose(aimer, t, robust=True)
         rob.append(time.perf_counter() - start)
-    out["robust_both_criteria"] = stats(rob)
+        rob_cpu.append(time.process_time() - cstart)
+    out["robust_both_criteria"] = stats(rob, rob_cpu)
     if not args.no_batch:
         batch = {}
         for jobs in (1, 2):
