@@ -9,11 +9,10 @@ import numpy as np
 import pytest
 
 from simthrow.cli import main
-from simthrow.model.limits import Limits
+from simthrow.model.limits import LimitOverrides, Limits
 from simthrow.optimize.aim import HIT_TOL, Aimer, OutOfReachError
 from simthrow.optimize.problems import ThrowProblem
 from simthrow.optimize.solve import optimize, problem_for
-from simthrow.model.limits import LimitOverrides
 from simthrow.pipeline.config import ThrowConfig
 from simthrow.pipeline.reach import reach, reach_plot
 

@@ -42,7 +42,8 @@ def run(args) -> int:
             raise CliError(f"--plot writes a PNG: give a path ending in .png, got {args.plot!r}")
         if not plot.resolve().parent.is_dir():
             raise CliError(f"cannot write {args.plot!r}: folder {str(plot.resolve().parent)!r} does not exist")
-    rm = reach(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed), azimuths=args.azimuths, sensitivity_map=bool(args.map or plot), jobs=args.jobs or default_jobs(),
+    rm = reach(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed), azimuths=args.azimuths,
+               sensitivity_map=bool(args.map or plot), jobs=args.jobs or default_jobs(),
                progress=sys.stderr.isatty())
     if plot is not None:
         atomic_write(plot, reach_plot(rm))
