@@ -642,9 +642,24 @@ class Aimer:
             hits += 1
             if best is None or value < best[2]:
                 best, nit = (x, miss, value), it
+        if best is None and reach_on_miss:
+            reach = self.ray_reach(math.atan2(target[1], target[0]))
+            if reach.contains(float(np.hypot(*target))):
+                # the ray's extreme throws bracket the target: start from them
+                for g in (reach.greatest_x, reach.least_x):
+                    x, it = self._solve_one(np.array(g), target, criterion)
+                    tried += 1
+                    hit, miss, value = self._judge(x, target, criterion)
+                    if hit and (best is None or value < best[2]):
+                        best, nit, hits = (x, miss, value), it, hits + 1
+            if best is None:
+                message = out_of_reach_message(target, reach)
+                if reach.contains(float(np.hypot(*target))):
+                    message = message.replace("is out of reach", "was not hit by any local solve (try another "
+                                              "--seed)")
+                raise OutOfReachError(message, target, reach)
         if best is None:
-            reach = self.ray_reach(math.atan2(target[1], target[0])) if reach_on_miss else None
-            raise OutOfReachError(out_of_reach_message(target, reach), target, reach)
+            raise OutOfReachError(out_of_reach_message(target, None), target, None)
         x, miss, value = best
         r = release_landing(self.chain, self.flight, x)
         return AimResult(target=tuple(target), x=tuple(x), landing=tuple(r.point), miss=miss,
