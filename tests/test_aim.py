@@ -379,3 +379,9 @@ def test_compiled_inequalities_match_the_problem_constraints_and_the_duration_ro
         vs, dvs = reachable_speed(0.31, lim.accel, lim.jerk)
         np.testing.assert_allclose(c[2 * n:], np.concatenate([vs - x[n:], vs + x[n:]]), atol=1e-14)
         np.testing.assert_allclose(jac[2 * n:, -1], np.concatenate([dvs, dvs]), atol=1e-14)
+
+
+def test_aim_takes_a_target_with_a_negative_first_coordinate(capsys):
+    assert main(["aim", "--arm", "rr", "--target", "-2,0", "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["target"] == [-2.0, 0.0] and obj["miss"] < 1e-3

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 
 from simthrow.cli.common import (CliError, add_arm_options, add_limit_options, arm_from_args, fmt_vec,
@@ -41,6 +42,9 @@ def add_parser(sub) -> None:
                        "release-time error. Exit code 0: the simulated ball lands within the tolerance of the "
                        "target and the trajectory within its limits; 1: it does not; 2: bad input or a "
                        "target out of reach.")
+    # "--target -1,2": argparse takes an argument that starts with "-" for an option unless it looks
+    # like a negative number; a coordinate pair is one too
+    p._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+-]*(,\s*[-+]?\.?\d[\d.eE+-]*)?$")
     add_arm_options(p)
     add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
                       jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
