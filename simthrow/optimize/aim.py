@@ -49,9 +49,9 @@ The hits form a (2n - 2)-dimensional set. Two criteria are offered:
   second derivatives of the landing, which the flight-model seam does not offer (a drag model has
   none in closed form). By the symmetry of the Hessian, ``d rate / dx_j`` is the derivative of the
   exact ``dd/dx_j`` along the direction e = (qdot, 0), plus ``dd/dq_j`` for the qdot columns, so one
-  central difference of the exact landing Jacobian along e (two evaluations, step 1e-6 rad in q,
-  truncation error about 1e-12 relative) gives the whole gradient. The constraints keep their
-  exact gradients.
+  central difference of the exact landing Jacobian along e (two evaluations, step 1e-6 rad in q)
+  gives the whole gradient; it agrees with a full central difference of ``|dd/dt|^2`` in every
+  variable to about 1e-9 relative (tested). The constraints keep their exact gradients.
 
   With acceleration limits only (no jerk limit) the joint acceleration jumps from +a to -a at the
   release, so dd/dt is one-sided there; the formula above is then the mean of the two sides.
@@ -66,9 +66,9 @@ turns the landing point about the base by the same angle, so each candidate is f
 the target's azimuth (where its yaw range and Eq. 16 allow) and ranked by ``| |d| - |T| |``.
 SLSQP with exact constraint gradients runs from the ``starts`` best (:data:`DEFAULT_STARTS`: 3 for
 the duration criterion, 6 for the timing one; up to :data:`FALLBACK_STARTS` more, one at a time,
-while none hits); a run counts as a hit when
-its landing is within ``HIT_TOL`` of the target and its largest constraint violation is within
-:data:`simthrow.optimize.solvers.FEASIBILITY_TOL`. The hit with the best criterion is returned.
+while none hits); a run counts as a hit when its landing is within ``HIT_TOL`` of the target and
+its largest constraint violation is within :data:`simthrow.optimize.solvers.FEASIBILITY_TOL`. The
+hit with the best criterion is returned.
 
 Reach along a direction
 -----------------------
