@@ -385,3 +385,21 @@ def test_aim_takes_a_target_with_a_negative_first_coordinate(capsys):
     assert main(["aim", "--arm", "rr", "--target", "-2,0", "--json"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["target"] == [-2.0, 0.0] and obj["miss"] < 1e-3
+
+
+def test_aimed_throw_in_air_hits_the_target_in_simulation(arms):
+    # The drag model of spec section 7 through the same seam: the aim is exact for that model and the
+    # MuJoCo throw with its fluid forces lands on the target.
+    from simthrow.flight import BALLS, DragFlight
+    from simthrow.pipeline.config import ThrowConfig
+
+    flight = DragFlight(BALLS["tennis"])
+    rep = aim_throw(arms["rrr"], (1.5, 2.0), ThrowConfig(flight=flight))
+    x = np.array(rep.aim.x)
+    p, v = arms["rrr"].chain.release(x[:3], x[3:])
+    w = arms["rrr"].chain.state(x[:3], x[3:]).axes[0].T @ x[3:]
+    np.testing.assert_allclose(flight.landing(p[0], v[0], w).point, (1.5, 2.0), atol=1e-6)
+    assert rep.validation.in_air and rep.passed
+    assert rep.miss < 1e-3
+    # in vacuum the same release would land elsewhere: the air matters at this scale
+    assert np.linalg.norm(VACUUM.landing(p, v).point[0] - (1.5, 2.0)) > 0.02

@@ -10,8 +10,8 @@ import math
 import re
 import sys
 
-from simthrow.cli.common import (CliError, add_arm_options, add_limit_options, arm_from_args, fmt_vec,
-                                 limits_from_args, positive_int, positive_number)
+from simthrow.cli.common import (CliError, add_air_options, add_arm_options, add_limit_options, arm_from_args,
+                                 flight_from_args, fmt_vec, limits_from_args, positive_int, positive_number)
 from simthrow.cli.video import add_video_options, video_kwargs, video_path
 from simthrow.experiments.parallel import BACKENDS, default_jobs
 from simthrow.io import atomic_write, to_json
@@ -48,6 +48,7 @@ def add_parser(sub) -> None:
     add_arm_options(p)
     add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
                       jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_air_options(p)
     add_video_options(p)
     where = p.add_argument_group("target")
     where.add_argument("--target", type=target_point, metavar="X,Y", help="target on the landing plane [m]")
@@ -75,8 +76,9 @@ def run(args) -> int:
         raise CliError("--out and --jobs go with --targets")
     if args.targets is not None and args.video:
         raise CliError("--video goes with --target (one throw)")
+    ball, flight = flight_from_args(args)
     config = ThrowConfig(limits=limits_from_args(args), seed=args.seed, timestep=args.timestep,
-                         integrator=args.integrator, tolerance=args.tolerance * 1e-3)
+                         integrator=args.integrator, tolerance=args.tolerance * 1e-3, flight=flight, ball=ball)
     arm = arm_from_args(args)
     if args.targets is not None:
         return _run_many(args, arm, config)

@@ -8,7 +8,8 @@ import math
 import sys
 from pathlib import Path
 
-from simthrow.cli.common import CliError, add_arm_options, add_limit_options, arm_from_args, limits_from_args, positive_int
+from simthrow.cli.common import (CliError, add_air_options, add_arm_options, add_limit_options, arm_from_args,
+                                 flight_from_args, limits_from_args, positive_int)
 from simthrow.experiments.parallel import default_jobs
 from simthrow.io import atomic_write, to_json
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
@@ -25,6 +26,7 @@ def add_parser(sub) -> None:
     add_arm_options(p)
     add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
                       jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_air_options(p)
     p.add_argument("--azimuths", type=positive_int, default=DEFAULT_AZIMUTHS, metavar="K",
                    help=f"number of azimuths over the full turn (default {DEFAULT_AZIMUTHS}; a planar arm has 2)")
     p.add_argument("--plot", metavar="PATH", help="write a PNG of the reach and the timing-sensitivity map")
@@ -42,7 +44,9 @@ def run(args) -> int:
             raise CliError(f"--plot writes a PNG: give a path ending in .png, got {args.plot!r}")
         if not plot.resolve().parent.is_dir():
             raise CliError(f"cannot write {args.plot!r}: folder {str(plot.resolve().parent)!r} does not exist")
-    rm = reach(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed), azimuths=args.azimuths,
+    ball, flight = flight_from_args(args)
+    rm = reach(arm, ThrowConfig(limits=limits_from_args(args), seed=args.seed, flight=flight, ball=ball),
+               azimuths=args.azimuths,
                sensitivity_map=bool(args.map or plot), jobs=args.jobs or default_jobs(),
                progress=sys.stderr.isatty())
     if plot is not None:

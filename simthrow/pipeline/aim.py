@@ -92,7 +92,7 @@ def aimer_for(arm: Arm, config: ThrowConfig = ThrowConfig()) -> Aimer:
     """The :class:`Aimer` of an arm's KTOP under the limits a planned throw of ``config`` uses
     (:func:`simthrow.model.limits.resolve_limits`, purpose "trajectory"), with its flight model and seed."""
     limits = resolve_limits(arm.limits, config.limits, purpose="trajectory")
-    return Aimer(ThrowProblem(arm.chain, limits, kind=ProblemKind.KTOP), config.flight, seed=config.seed)
+    return Aimer(ThrowProblem(arm.chain, limits, kind=ProblemKind.KTOP, flight=config.flight), seed=config.seed)
 
 
 def choose(aimer: Aimer, target, robust: bool = False) -> tuple:
