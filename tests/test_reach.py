@@ -96,3 +96,13 @@ def test_reach_cli_json_and_plot(capsys, tmp_path):
 def test_reach_cli_rejects_a_plot_that_is_not_png(capsys, tmp_path):
     assert main(["reach", "--arm", "rr", "--plot", str(tmp_path / "r.jpg")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_greatest_reach_in_air_equals_the_ktop_optimum_in_air(arms):
+    from simthrow.flight import BALLS, DragFlight
+
+    flight = DragFlight(BALLS["tennis"])
+    ktop = optimize(arms["rrr"], "ktop", accel=10.0, jerk=100.0, flight=flight).distance
+    rm = reach(arms["rrr"], ThrowConfig(limits=LimitOverrides(accel=10.0, jerk=100.0), flight=flight), azimuths=2)
+    assert rm.greatest_overall == pytest.approx(ktop, rel=1e-6)
+    assert rm.greatest_overall < 4.2265  # the vacuum optimum: air costs distance
