@@ -351,9 +351,13 @@ def test_video_draws_the_target_ring(simulated, tmp_path, monkeypatch):
         path = render_throw(r.model, r.times[:last], r.qpos[:last], tmp_path / "t.mp4", fps=5, width=320,
                             height=240, tail=0.0, overlay=[], simulated_landing=rep.validation.landing,
                             target=rep.target).path
-        frames = imageio_ffmpeg.read_frames(str(path))
-        w, h = next(frames)["size"]
-        f = np.frombuffer(list(frames)[-1], np.uint8).reshape(h, w, 3).astype(int)
+        reader = imageio_ffmpeg.read_frames(str(path))
+        try:
+            w, h = next(reader)["size"]
+            final = list(reader)[-1]
+        finally:
+            reader.close()
+        f = np.frombuffer(final, np.uint8).reshape(h, w, 3).astype(int)
         return int(((f[..., 0] > 150) & (f[..., 1] < 80) & (f[..., 2] < 80)).sum())
 
     with_ring = red_pixels()
