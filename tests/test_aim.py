@@ -407,3 +407,23 @@ def test_aimed_throw_in_air_hits_the_target_in_simulation(arms):
     assert rep.miss < 1e-3
     # in vacuum the same release would land elsewhere: the air matters at this scale
     assert np.linalg.norm(VACUUM.landing(p, v).point[0] - (1.5, 2.0)) > 0.02
+
+
+def test_speed_scale_and_along_throw_rates_match_finite_differences(arms, aimers):
+    arm, a = arms["6r"], aimers("6r")
+    res = a.aim((3.0, -1.0))
+    x = np.array(res.x)
+    n = arm.n
+    eps = 1e-6
+    up, down = x.copy(), x.copy()
+    up[n:] *= 1 + eps
+    down[n:] *= 1 - eps
+    fd = (independent_landing(arm.chain, up) - independent_landing(arm.chain, down)) / (2 * eps)
+    np.testing.assert_allclose(res.speed_scale_rate, fd, rtol=1e-6, atol=1e-8)
+    # spec section 8: (dd/dv) Jv qdot, the same thing in Cartesian form
+    r = release_landing(arm.chain, VACUUM, x)
+    st = arm.chain.state(x[:n], x[n:])
+    lg = VACUUM.landing_gradient(st.position[0], st.velocity[0])
+    np.testing.assert_allclose(res.speed_scale_rate, lg.d_dv @ st.velocity[0], rtol=1e-12, atol=1e-12)
+    u = r.v[:2] / np.hypot(*r.v[:2])
+    assert res.timing_along == pytest.approx(float(np.dot(res.timing_rate, u)), rel=1e-12)

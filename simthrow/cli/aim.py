@@ -153,7 +153,9 @@ def summary(report: AimReport) -> str:
         f"{'within limits' if v.within_limits else 'VIOLATES limits'}",
         f"  simulated landing   {fmt_vec(v.landing, '{:+.6f}')} m",
         f"  miss                {report.miss * 1e3:.4f} mm",
-        f"  timing sensitivity  {report.timing_sensitivity:.4g} m/s (landing shift per second of release-time error)",
+        f"  timing sensitivity  {report.timing_sensitivity:.4g} m/s (landing shift per second of release-time error; "
+        f"{report.aim.timing_along:+.4g} m/s along the throw)",
+        f"  speed-scale rate    {fmt_vec(report.aim.speed_scale_rate, '{:+.4g}')} m per unit joint-speed scale error",
     ]
     if report.plain is not None:
         lines.append(f"  default's           {report.plain.timing_sensitivity:.4g} m/s "

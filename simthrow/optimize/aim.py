@@ -371,7 +371,11 @@ class AimResult:
     target (2,) [m]; x = (q [rad], qdot [rad/s]) of the chosen release; landing (2,) [m]: its
     predicted landing point; miss [m]: |landing - target| (at most HIT_TOL); duration [s]: of its
     rest -> release -> rest trajectory; timing_rate (2,) [m/s] and timing_sensitivity [m/s]:
-    dd/dt and its norm; criterion: how it was chosen; value: the criterion's value (duration
+    dd/dt and its norm; timing_along [m/s]: the component of dd/dt along the throw (the horizontal
+    release velocity's direction; times the standard deviation of the release-time error it
+    predicts the along-throw spread of small errors, spec section 8); speed_scale_rate (2,) [m]:
+    the landing shift per unit joint-speed scale error s (qdot -> (1 + s) qdot), ``(dd/dqdot) qdot``
+    (equal to ``(dd/dv) Jv qdot`` for a spin-free flight); criterion: how it was chosen; value: the criterion's value (duration
     criterion: s + tie-break [s]; timing: |dd/dt|^2 [m^2/s^2]); starts: local solves run; hits:
     how many of them hit; iterations: SLSQP iterations of the chosen run; solve_time [s].
     """
@@ -383,6 +387,8 @@ class AimResult:
     duration: float
     timing_rate: tuple
     timing_sensitivity: float
+    timing_along: float
+    speed_scale_rate: tuple
     criterion: str
     value: float
     starts: int
@@ -662,9 +668,11 @@ class Aimer:
             raise OutOfReachError(out_of_reach_message(target, None), target, None)
         x, miss, value = best
         r = release_landing(self.chain, self.flight, x)
+        along = r.v[:2] / max(float(np.hypot(*r.v[:2])), 1e-300)  # (0, 0) for a drop
         return AimResult(target=tuple(target), x=tuple(x), landing=tuple(r.point), miss=miss,
                          duration=throw_duration(self.problem, x[self.n:]), timing_rate=tuple(r.rate),
-                         timing_sensitivity=float(np.linalg.norm(r.rate)), criterion=criterion.value,
+                         timing_sensitivity=float(np.linalg.norm(r.rate)), timing_along=float(r.rate @ along),
+                         speed_scale_rate=tuple(r.d_dx[:, self.n:] @ x[self.n:]), criterion=criterion.value,
                          value=value, starts=tried, hits=hits, iterations=nit,
                          solve_time=time.perf_counter() - t0)
 

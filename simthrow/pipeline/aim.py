@@ -75,7 +75,8 @@ class AimReport:
         out = {"arm": self.arm, "target": self.target, "criterion": self.criterion,
                "planned": v["planned"], "trajectory": v["trajectory"], "simulated": v["simulated"],
                "miss": self.miss, "timing_sensitivity": self.aim.timing_sensitivity,
-               "timing_rate": self.aim.timing_rate}
+               "timing_rate": self.aim.timing_rate, "timing_along": self.aim.timing_along,
+               "speed_scale_rate": self.aim.speed_scale_rate}
         if self.plain is not None:
             out["plain_timing_sensitivity"] = self.plain.timing_sensitivity
         out.update({"predicted_miss": self.aim.miss, "landing_error": v["landing_error"],
