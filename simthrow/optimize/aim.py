@@ -116,6 +116,10 @@ DURATION_TIE_BREAK = 1e-3
 FD_STEP = 1e-6
 """[rad] Length of the central-difference step along (qdot, 0) of the timing-sensitivity gradient."""
 
+GUESS_STREAM = 12
+"""Second entry of the guesses' random generator ``default_rng([seed, GUESS_STREAM])``: the same seed
+gives the same population on every worker, independent of the KTOP solve's own draws."""
+
 SLSQP_TOL = 1e-10
 """SLSQP's accuracy: its stopping test on the objective change and the constraint violation."""
 
@@ -454,7 +458,7 @@ class Aimer:
         self.yaw = _yaw_sign(self.chain)
         lim = problem.limits
         self._t_max = float(np.max(accel_time(lim.velocity, lim.accel, lim.jerk)))
-        rng = np.random.default_rng([self.seed, 12])
+        rng = np.random.default_rng([self.seed, GUESS_STREAM])
         cands = problem.random_states(rng, int(population))
         q, qdot = problem.split(cands)
         st = self.chain.state(q, qdot)
