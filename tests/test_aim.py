@@ -340,7 +340,7 @@ def test_timing_objective_gradient_matches_finite_differences(aimers):
 def test_video_draws_the_target_ring(simulated, tmp_path, monkeypatch):
     import imageio_ffmpeg
 
-    from simthrow.render import video
+    from simthrow.render import frames as painting
     from simthrow.render.video import render_throw
 
     rep = simulated("rr", (2.5, 0.0))
@@ -350,7 +350,7 @@ def test_video_draws_the_target_ring(simulated, tmp_path, monkeypatch):
     def red_pixels():
         path = render_throw(r.model, r.times[:last], r.qpos[:last], tmp_path / "t.mp4", fps=5, width=320,
                             height=240, tail=0.0, overlay=[], simulated_landing=rep.validation.landing,
-                            target=rep.target).path
+                            target=rep.target, workers=1).path
         reader = imageio_ffmpeg.read_frames(str(path))
         try:
             w, h = next(reader)["size"]
@@ -361,7 +361,7 @@ def test_video_draws_the_target_ring(simulated, tmp_path, monkeypatch):
         return int(((f[..., 0] > 150) & (f[..., 1] < 80) & (f[..., 2] < 80)).sum())
 
     with_ring = red_pixels()
-    monkeypatch.setattr(video, "_add_target", lambda *a, **k: None)  # same frame and legend, no ring
+    monkeypatch.setattr(painting, "_add_target", lambda *a, **k: None)  # same frame and legend, no ring
     assert with_ring > red_pixels() + 40
 
 

@@ -103,3 +103,70 @@ def test_bad_ball_and_air_options_are_one_line_and_exit_code_2(capsys, argv, mes
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert VACUUM.name == "vacuum"
+
+
+def test_held_ball_fluid_force_is_mujocos(tennis_6r):
+    """The feedforward's model of the held ball's air force against MuJoCo's own passive force on the
+    free ball, spinning (world frame at the identity orientation)."""
+    import mujoco
+
+    from simthrow.model.scene import find_ball
+    from simthrow.simulate.dynamics import _held_ball_fluid
+
+    m = tennis_6r.rollout.model
+    arm = Arm.builtin("6r")
+    ball = find_ball(m, arm.chain)
+    fluid = _held_ball_fluid(m, ball)
+    d = mujoco.MjData(m)
+    d.eq_active[:] = 0
+    v, w = np.array([4.0, -1.0, 5.0]), np.array([-7.0, 3.0, 20.0])
+    d.qpos[ball.qpos_adr + 3:ball.qpos_adr + 7] = [1, 0, 0, 0]
+    d.qvel[ball.dof_adr:ball.dof_adr + 3] = v
+    d.qvel[ball.dof_adr + 3:ball.dof_adr + 6] = w
+    mujoco.mj_forward(m, d)
+    force, torque = fluid(v, w)
+    np.testing.assert_allclose(d.qfrc_passive[ball.dof_adr:ball.dof_adr + 3], force, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(d.qfrc_passive[ball.dof_adr + 3:ball.dof_adr + 6], torque, rtol=1e-10, atol=1e-15)
+
+
+def test_held_ball_drag_is_in_the_feedforward(tennis_6r):
+    """With the held ball's air force in the inverse dynamics the arm tracks as well as in vacuum."""
+    assert np.linalg.norm(tennis_6r.decomposition.tracking_shift) < 0.05e-3
+
+
+def test_hermite_crossing_is_exact_on_a_cubic_path():
+    """The step's path is the cubic Hermite interpolant of its ends: exact for any cubic."""
+    from simthrow.simulate.crossing import hermite_crossing
+
+    h = 0.01
+    c = np.array([[0.3, 2.0, -1.0, 40.0], [-0.1, 1.5, 3.0, -20.0], [0.004, -0.5, -4.9, 30.0]])  # per axis
+
+    def pos(t):
+        return c[:, 0] + c[:, 1] * t + c[:, 2] * t ** 2 + c[:, 3] * t ** 3
+
+    def vel(t):
+        return c[:, 1] + 2 * c[:, 2] * t + 3 * c[:, 3] * t ** 2
+
+    s, xy = hermite_crossing(pos(0), vel(0), pos(h), vel(h), h)
+    assert 0 < s < h and abs(pos(s)[2]) < 1e-15
+    np.testing.assert_allclose(xy, pos(s)[:2], atol=1e-15)
+
+
+def test_halving_the_timestep_converges(tennis_6r):
+    """RK4 at 1 ms and 0.5 ms: the flight part does not move, the landing error shrinks."""
+    from simthrow.pipeline import plan
+
+    arm = Arm.builtin("6r")
+    cfg = ThrowConfig(flight=DragFlight(ball_named("tennis")))
+    fine = run(arm, cfg.with_(timestep=5e-4), planned=plan(arm, cfg, solution=tennis_6r.planned))
+    assert fine.landing_error < tennis_6r.landing_error
+    np.testing.assert_allclose(np.linalg.norm(fine.decomposition.flight_shift),
+                               np.linalg.norm(tennis_6r.decomposition.flight_shift), atol=1e-9)
+
+
+def test_ball_leaves_the_grip_with_the_hands_angular_velocity(tennis_6r):
+    from simthrow.pipeline.throw import release_spins
+
+    ball, hand = release_spins(Arm.builtin("6r"), tennis_6r.rollout)
+    assert np.linalg.norm(hand) > 5.0
+    np.testing.assert_allclose(ball, hand, atol=1e-3 * np.linalg.norm(hand))

@@ -12,7 +12,7 @@ from simthrow.io import to_json
 from simthrow.optimize.solvers import PROCEDURES, check_procedure
 from simthrow.cli.common import (ArgumentParser, CliError, add_arm_options, arm_from_args, grid_count, job_count,
                                  grid_step, non_negative_int, positive_limits, positive_number, trial_count)
-from simthrow.cli.rsop import procedure_name
+from simthrow.cli.rsop import add_local_option, procedure_name
 
 
 def procedure_list(text: str) -> list:
@@ -82,6 +82,7 @@ def add_parser(sub) -> None:
                    help="trials per procedure (default 1000, as in the study)")
     r.add_argument("--procedures", type=procedure_list, metavar="LIST", default=list(PROCEDURES),
                    help="comma-separated procedures (default opt1,...,opt11)")
+    add_local_option(r)
     add_run_options(r)
     r.set_defaults(run=run_rsop)
 
@@ -96,6 +97,7 @@ def add_parser(sub) -> None:
     k.add_argument("--jerk", type=positive_number, metavar="J", help="jerk limit [rad/s^3] (default none)")
     k.add_argument("--procedure", type=procedure_name, metavar="OPT", default="opt9",
                    help="procedure of the trials (default opt9: best of 100 random guesses)")
+    add_local_option(k)
     add_run_options(k)
     k.set_defaults(run=run_ktop)
 
@@ -108,6 +110,7 @@ def add_parser(sub) -> None:
     g.add_argument("--best-of", type=positive_list, metavar="LIST", default=[1, 3, 10, 30],
                    help="N of the best-of-N strategies (default 1,3,10,30)")
     g.add_argument("--no-de", action="store_true", help="leave out differential evolution")
+    add_local_option(g)
     add_run_options(g)
     g.set_defaults(run=run_compare)
 
@@ -132,6 +135,7 @@ def add_parser(sub) -> None:
     a.add_argument("--6r-step", dest="sixr_step", type=grid_step, default=0.025, metavar="DL",
                    help="grid spacing [m] of the 6R design (default 0.025)")
     a.add_argument("--page", type=Path, metavar="FILE", help="write the results page (markdown) here")
+    add_local_option(a)
     add_run_options(a, seed=True)
     a.set_defaults(run=run_all)
 
@@ -157,7 +161,8 @@ def run_rsop(args) -> int:
 
     kw = run_settings(args)
     arm, prob = _arm_problem(args)
-    table = rsop_table(prob, trials=args.trials, procedures=args.procedures, seed=args.seed, name=arm.name, **kw)
+    table = rsop_table(prob, trials=args.trials, procedures=args.procedures, seed=args.seed, name=arm.name,
+                       local=args.local, **kw)
     written = report.write_rsop_table(args.out, table) if args.out else []
     return _emit(args, table, report.rsop_table_rows(table).markdown(), written)
 
@@ -169,7 +174,8 @@ def run_ktop(args) -> int:
     kw = run_settings(args)
     arm = arm_from_args(args)
     sweep = ktop_sweep(arm, accels=args.accels or STUDY_ACCELS, jerk=args.jerk, trials=args.trials,
-                       procedure=args.procedure, velocity=args.velocity, seed=args.seed, **kw)
+                       procedure=args.procedure, velocity=args.velocity, seed=args.seed,
+                       local=args.local, **kw)
     written = report.write_ktop_sweeps(args.out, [sweep]) if args.out else []
     return _emit(args, sweep, report.ktop_sweep_rows(sweep).markdown(), written)
 
@@ -184,7 +190,7 @@ def run_compare(args) -> int:
         raise CliError(f"--best-of takes whole numbers >= 1, got {args.best_of}")
     arm, prob = _arm_problem(args)
     comp = compare_global(prob, repeats=args.repeats, best_of=best_of, differential=not args.no_de,
-                          seed=args.seed, name=arm.name, **kw)
+                          seed=args.seed, name=arm.name, local=args.local, **kw)
     written = report.write_comparisons(args.out, [comp]) if args.out else []
     return _emit(args, comp, report.compare_rows(comp).markdown(), written)
 
@@ -214,6 +220,6 @@ def run_all(args) -> int:
 
         check_out_file(args.page, "results page")
     suite(args.out, args.page, trials=args.trials, repeats=args.repeats, jerk=args.jerk, seed=args.seed,
-          design_points=args.rr_points, design_step=args.sixr_step, **kw)
+          design_points=args.rr_points, design_step=args.sixr_step, local=args.local, **kw)
     print(f"wrote the results into {args.out}" + (f" and the page {args.page}" if args.page else ""))
     return 0

@@ -6,7 +6,7 @@ from simthrow.io import to_json
 from simthrow.optimize.solve import optimize
 from simthrow.cli.common import (add_air_options, add_arm_options, air_solution_dict, air_summary,
                                  flight_from_args, add_limit_options, arm_from_args, limits_from_args, solution_summary)
-from simthrow.cli.rsop import procedure_name
+from simthrow.cli.rsop import add_local_option, procedure_name
 
 
 def add_parser(sub) -> None:
@@ -20,6 +20,7 @@ def add_parser(sub) -> None:
                       jerk_default="the model's limit file, else none: acceleration limit only")
     p.add_argument("--procedure", type=procedure_name, metavar="OPT",
                    help="run one trial of a study procedure (opt1..opt11) instead of the multi-start solve")
+    add_local_option(p)
     p.set_defaults(run=run)
 
 
@@ -27,7 +28,8 @@ def run(args) -> int:
     arm = arm_from_args(args)
     ball, flight = flight_from_args(args)
     limits = limits_from_args(args)
-    sol = optimize(arm, "ktop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight)
+    sol = optimize(arm, "ktop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight,
+                   local=args.local)
     if flight.name == "vacuum":
         print(sol.to_json() if args.json else solution_summary(sol))
         return 0

@@ -6,7 +6,7 @@ from simthrow.io import to_json
 from simthrow.optimize.solve import optimize
 from simthrow.cli.common import (add_air_options, add_arm_options, air_solution_dict, air_summary,
                                  flight_from_args, arm_from_args, limits_from_args, solution_summary)
-from simthrow.optimize.solvers import PROCEDURES, check_procedure
+from simthrow.optimize.solvers import DEFAULT_LOCAL, LOCAL_SOLVERS, PROCEDURES, check_procedure
 
 
 def add_parser(sub) -> None:
@@ -19,7 +19,14 @@ def add_parser(sub) -> None:
     p.add_argument("--procedure", type=procedure_name, metavar="OPT",
                    help=f"run one trial of a study procedure ({', '.join(PROCEDURES)}) instead of the "
                    "multi-start solve")
+    add_local_option(p)
     p.set_defaults(run=run)
+
+
+def add_local_option(parser) -> None:
+    """--local sqp|slsqp: the local solver."""
+    parser.add_argument("--local", choices=LOCAL_SOLVERS, default=DEFAULT_LOCAL,
+                        help="local solver: sqp (compiled, the default) or slsqp (scipy's, the reference)")
 
 
 def procedure_name(text: str) -> str:
@@ -35,7 +42,8 @@ def run(args) -> int:
     arm = arm_from_args(args)
     ball, flight = flight_from_args(args)
     limits = limits_from_args(args)
-    sol = optimize(arm, "rsop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight)
+    sol = optimize(arm, "rsop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight,
+                   local=args.local)
     if flight.name == "vacuum":
         print(sol.to_json() if args.json else solution_summary(sol))
         return 0

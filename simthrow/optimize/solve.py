@@ -14,7 +14,7 @@ from simthrow.model.arm import Arm
 from simthrow.model.limits import LimitOverrides, resolve_limits
 from simthrow.optimize.problems import ProblemKind, ThrowProblem
 from simthrow.optimize.solution import ThrowSolution
-from simthrow.optimize.solvers import LocalResult, check_procedure, run_procedure, solve
+from simthrow.optimize.solvers import DEFAULT_LOCAL, LocalResult, check_procedure, run_procedure, solve
 
 
 AIR_STARTS = 24
@@ -95,24 +95,25 @@ def _air_solution(arm: Arm, prob: ThrowProblem, result: LocalResult, *, procedur
 
 def optimize(arm: Arm, problem: str = "rsop", *, accel=None, jerk=None, velocity=None,
              limits: LimitOverrides | None = None, seed: int = 0, procedure: str | None = None,
-             extra_guesses=(), flight: FlightModel = VACUUM) -> ThrowSolution:
+             extra_guesses=(), flight: FlightModel = VACUUM, local: str = DEFAULT_LOCAL) -> ThrowSolution:
     """Farthest throw of an arm: the RSOP (Eq. 8) or the KTOP (Eq. 16) under accel [rad/s^2] and
     optionally jerk [rad/s^3] limits (``limits`` or the shorthands, see :func:`problem_for`); the
     ball flies in ``flight`` (vacuum by default; a DragFlight maximises the distance in air).
 
     procedure None runs the seeded multi-start solve (global optimum); "opt1".."opt11" runs one trial
-    of that study procedure from the seed's guess.
+    of that study procedure from the seed's guess. local: the local solver, "sqp" (compiled) or
+    "slsqp" (scipy's, the reference).
     """
     prob = problem_for(arm, problem, accel, jerk, velocity, limits=limits, flight=flight)
     t0 = time.perf_counter()
     if procedure is None:
         if prob.in_air:
-            result = solve(prob, seed=seed, extra_guesses=extra_guesses, starts=AIR_STARTS)
+            result = solve(prob, seed=seed, extra_guesses=extra_guesses, starts=AIR_STARTS, local=local)
         else:
-            result = solve(prob, seed=seed, extra_guesses=extra_guesses)
+            result = solve(prob, seed=seed, extra_guesses=extra_guesses, local=local)
         name = "multistart"
     else:
         name = check_procedure(procedure)
-        result = run_procedure(prob, name, np.random.default_rng(seed))
+        result = run_procedure(prob, name, np.random.default_rng(seed), local=local)
     return solution_from(arm, prob, result, procedure=name, seed=seed, solve_time=time.perf_counter() - t0,
                          require_valid=procedure is None)

@@ -49,9 +49,11 @@ from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline.config import ThrowConfig, VideoOptions
 from simthrow.pipeline.torque_feasible import TorqueFeasibleThrow, farthest_torque_feasible
-from simthrow.render.video import RenderInfo, check_camera, check_video_options, check_video_path, render_throw
+from simthrow.render.video import RenderInfo, check_camera, check_video_options, check_video_path, check_workers, render_throw
 from simthrow.render.overlay import summary_lines
-from simthrow.simulate.dynamics import TorqueReport, rollout_torques
+from simthrow.simulate.control import learn_stream, with_motors
+from simthrow.simulate.dynamics import TorqueReport, rollout_torques, summarise
+from simthrow.simulate.release import ReleaseEvent
 from simthrow.simulate.rollout import Gains, Rollout, simulate
 from simthrow.trajectory.throw import LimitMargins, ThrowTrajectory, plan_throw
 
@@ -171,7 +173,10 @@ class ValidationReport:
     as commanded (never clipped), against the actuators' torque limits; timings: wall-clock seconds
     of the stages (optimise, plan, simulate); torque_scale: the factor on the acceleration and jerk
     limits when the throw was made torque-feasible, else None; verdict: what was compared and whether
-    it held (``passed``); tolerance [m]: the landing-error bound; video: what was rendered, or None.
+    it held (``passed``); tolerance [m]: the landing-error bound; video: what was rendered, or None;
+    release: when the gripper was commanded and let go (:class:`simthrow.simulate.release.ReleaseEvent`);
+    controller: the controller's settings and how closely it tracked (``tracking``); notes: what
+    simthrow changed on the model to run it (e.g. motors swapped in for position servos).
     """
 
     arm: str
@@ -190,6 +195,9 @@ class ValidationReport:
     tolerance: float
     torque_scale: float | None = None
     video: RenderInfo | None = None
+    release: ReleaseEvent | None = None
+    controller: dict | None = None
+    notes: tuple = ()
     flight: FlightModel | None = None
     vacuum_distance: float | None = None
     release_angular_velocity: np.ndarray | None = None
@@ -225,6 +233,12 @@ class ValidationReport:
             "torque_scale": self.torque_scale,
             "timings": self.timings,
         }
+        if self.release is not None:
+            out["release"] = self.release.to_dict()
+        if self.controller is not None:
+            out["controller"] = self.controller
+        if self.notes:
+            out["notes"] = list(self.notes)
         if self.in_air:
             out["ball"] = self.flight.ball.to_dict()
             out["air"] = self.flight.air.to_dict()
@@ -289,9 +303,11 @@ def release_spins(arm: Arm, rollout: Rollout) -> tuple:
     rotated from the ball frame) and of the hand (sum_k qdot_k a_k of the simulated joint state)."""
     k = rollout.release_index
     bq, bv = rollout.ball_qpos_adr, rollout.ball_dof_adr
+    qpos = rollout.qpos[k, bq:bq + 7] if rollout.release_ball_qpos is None else rollout.release_ball_qpos
+    qvel = rollout.qvel[k, bv:bv + 6] if rollout.release_ball_qvel is None else rollout.release_ball_qvel
     rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, rollout.qpos[k, bq + 3:bq + 7])
-    ball = rot.reshape(3, 3) @ rollout.qvel[k, bv + 3:bv + 6]
+    mujoco.mju_quat2Mat(rot, qpos[3:7])
+    ball = rot.reshape(3, 3) @ qvel[3:6]
     st = arm.chain.state(rollout.release_q, rollout.release_qd)
     hand = np.einsum("k,kc->c", rollout.release_qd, st.axes[0])
     return ball, hand
@@ -368,6 +384,7 @@ def _check_video(video: VideoOptions, model) -> None:
                         suffix=video.path.suffix)
     if video.camera is not None:
         check_camera(model, video.camera)
+    check_workers(video.workers)
 
 
 def verdict_of(landing_error: float, margins: LimitMargins, torques: TorqueReport, config: ThrowConfig) -> Verdict:
@@ -396,6 +413,12 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     within the limits reaches the landing plane, SimulationError when the simulation goes unstable,
     RenderError for video options that cannot work (before any work is done).
     """
+    notes = []
+    if config.controller is None:
+        arm, swapped = with_motors(arm)
+        if swapped:
+            notes.append(f"computed torque needs motors: actuators {', '.join(swapped)} were swapped for "
+                         "motors (gear and force range kept) on a copy of the model")
     scene = scene_for(arm, config)  # once per run
     check_scene(scene)
     if config.video is not None:
@@ -404,7 +427,21 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     timings = dict(planned.timings)
     solution = planned.solution
     t0 = time.perf_counter()
-    rollout = simulate(arm, planned.trajectory, scene=scene, gains=config.gains, release_offset=release_offset)
+    event = config.release.draw(planned.trajectory.release_time, config.seed)
+    kwargs = dict(scene=scene, gains=config.gains, release_offset=release_offset,
+                  release_time=None if config.release.ideal else event.actual_release_time)
+    control, learned = config.controller, None
+    if control is not None and control.correction == "learn":
+        learned = learn_stream(arm, planned.trajectory, control, solution.landing, iterations=control.iterations, **kwargs)
+        rollout = learned.rollout
+    else:
+        rollout = simulate(arm, planned.trajectory, controller=control,
+                           release_on_state=control is not None and control.correction == "release-on-state", **kwargs)
+    if control is not None and control.correction == "release-on-state":
+        t_r = planned.trajectory.release_time
+        event = ReleaseEvent(latency=0.0, jitter=0.0, compensated=False, command_time=rollout.release_time,
+                             actual_release_time=rollout.release_time, planned_release_time=t_r,
+                             error=rollout.release_time - t_r)
     timings["simulate"] = time.perf_counter() - t0
 
     planned_landing = np.array(solution.landing, dtype=float)
@@ -413,7 +450,20 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
                               ball_spin=ball_spin, site_spin=hand_spin)
     landing = rollout.landing_point
     landing_error = float(np.linalg.norm(landing - planned_landing))
-    torques = rollout_torques(arm, rollout)
+    if control is None:
+        torques = rollout_torques(arm, rollout)
+        controller = {"name": "computed-torque"}
+    else:
+        torques = summarise(arm, rollout.times, rollout.joint_torque, rollout.qd)  # applied (servo-clipped)
+        moving = (rollout.times >= 0.0) & (rollout.times <= rollout.release_time)
+        controller = {"name": "position", **control.to_dict(),
+                      "tracking": {"max_abs_q_error": float(np.max(np.abs(rollout.q - rollout.q_ref)[moving])),
+                                   "release_q_error": decomposition.q_error,
+                                   "release_qdot_error": decomposition.qdot_error}}
+        controller.pop("controller")
+        if learned is not None:
+            controller["learning"] = {"landing_errors": list(learned.misses),
+                                      "release_q_errors": list(learned.release_errors)}
     verdict = verdict_of(landing_error, planned.margins, torques, config)
     video = None
     if config.video is not None:
@@ -422,7 +472,8 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
         video = render_throw(rollout.model, rollout.times[:last], rollout.qpos[:last], v.path,
                              release_time=rollout.release_time, planned_landing=solution.landing,
                              simulated_landing=landing, overlay=summary_lines(arm.name, solution.landing, landing),
-                             fps=v.fps, width=v.width, height=v.height, slowmo=v.slowmo, camera=v.camera)
+                             fps=v.fps, width=v.width, height=v.height, slowmo=v.slowmo, camera=v.camera,
+                             workers=v.workers, progress=v.progress)
     return ValidationReport(
         arm=arm.name, planned=solution, trajectory=planned.trajectory, margins=planned.margins,
         within_limits=planned.within_limits, rollout=rollout, landing=landing,
@@ -431,7 +482,7 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
         torque_scale=planned.torque_scale, video=video, flight=config.flight,
         vacuum_distance=float(ballistics.distance(np.array(solution.release_position),
                                                   np.array(solution.release_velocity))),
-        release_angular_velocity=ball_spin)
+        release_angular_velocity=ball_spin, release=event, controller=jsonable(controller), notes=tuple(notes))
 
 
 def validate(arm: Arm, accel=None, jerk=None, *, seed: int = 0, velocity=None,

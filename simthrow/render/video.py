@@ -32,6 +32,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -40,10 +41,23 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from simthrow.render.camera import CameraView, fit_camera
 from simthrow.errors import RenderError, SimthrowError
-from simthrow.render.overlay import Overlay, summary_lines
 from simthrow.io import jsonable, publish, to_json
+from simthrow.render.camera import CameraView, fit_camera
+from simthrow.render.frames import (
+    PLANNED_RGBA,
+    SIMULATED_RGBA,
+    TARGET_RGBA,
+    TRAIL_RGBA,
+    FrameSet,
+    FrameSource,
+    default_workers,
+    trail_segments,
+)
+from simthrow.render.overlay import Overlay, summary_lines
+
+TARGET_RING_RADIUS = 0.1
+"""[m] Radius of the ring drawn around an aimed throw's target (about a small bin's opening)."""
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 """Video file types render_throw writes: H.264 MP4, or an animated GIF."""
@@ -53,19 +67,16 @@ DEFAULT_WIDTH = 640
 DEFAULT_HEIGHT = 480
 MAX_SIZE = 4096
 """Largest frame width or height [pixels]."""
+
+MAX_WORKERS = 64
+"""Most rendering processes: each holds a Python interpreter, MuJoCo and an EGL context (a few
+hundred MB with llvmpipe), and more processes than cores only share the same cores."""
 MAX_FPS = 1000.0
 """Largest video frame rate [frames/s] (high-speed cameras film throws at 1000)."""
 MAX_SLOWMO = 1000.0
 """Largest slow-motion factor (a 1 s throw becomes a 17 min video)."""
 MAX_FRAMES = 100_000
 """Most frames one video may have (about an hour at 30 frame/s): refused before any rendering."""
-
-PLANNED_RGBA = (0.15, 0.45, 1.0, 1.0)
-SIMULATED_RGBA = (1.0, 0.8, 0.05, 1.0)
-TRAIL_RGBA = (0.95, 0.95, 0.95, 0.8)
-TARGET_RGBA = (0.9, 0.12, 0.12, 1.0)
-TARGET_RING_RADIUS = 0.1
-"""[m] Radius of the ring drawn around an aimed throw's target (about a small bin's opening)."""
 
 HEADLIGHT_AMBIENT = 0.35
 HEADLIGHT_DIFFUSE = 0.55
@@ -90,7 +101,8 @@ class RenderInfo:
     path: the video file; frames: frame count; fps [1/s]; width, height [pixels]; duration: video
     length [s] (frames / fps); sim_start, sim_end: simulated time span shown [s]; slowmo: video time
     per simulated time; tail: hold after the last sample [s of video]; camera: the free camera used,
-    or the model camera's name; render_seconds: wall time of rendering and encoding [s].
+    or the model camera's name; render_seconds: wall time of rendering and encoding [s]; workers:
+    rendering processes, the calling one included (1: rendered in the calling process alone).
     """
 
     path: Path
@@ -105,6 +117,7 @@ class RenderInfo:
     tail: float
     camera: CameraView | str
     render_seconds: float
+    workers: int = 1
 
     @property
     def render_fps(self) -> float:
@@ -181,6 +194,16 @@ def check_camera(model: mujoco.MjModel, name: str) -> None:
                           "(or leave it unset for the automatic camera)")
 
 
+def check_workers(workers) -> int:
+    """The number of rendering processes: ``workers`` if it is an integer in [1, MAX_WORKERS], one
+    per CPU if None; RenderError otherwise."""
+    if workers is None:
+        return default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= MAX_WORKERS:
+        raise RenderError(f"render workers must be an integer in [1, {MAX_WORKERS}], got {workers!r}")
+    return int(workers)
+
+
 _FFMPEG: str | None = None
 
 
@@ -244,60 +267,6 @@ def sample_qpos(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, t: f
 
 
 # --------------------------------------------------------------------------------------------------
-# Scene decorations
-
-
-def _add_geom(scene: mujoco.MjvScene, gtype, size, pos, rgba, mat=None, connector=None) -> None:
-    if scene.ngeom >= scene.maxgeom:
-        return
-    geom = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(geom, gtype, np.asarray(size, float), np.asarray(pos, float),
-                        np.eye(3).ravel() if mat is None else np.asarray(mat, float).ravel(),
-                        np.asarray(rgba, np.float32))
-    if connector is not None:
-        mujoco.mjv_connector(geom, gtype, connector[0], np.asarray(connector[1], float),
-                             np.asarray(connector[2], float))
-    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-    scene.ngeom += 1
-
-
-def _add_trail(scene, points: np.ndarray, radius: float) -> None:
-    for a, b in zip(points[:-1], points[1:]):
-        if np.linalg.norm(b - a) > 1e-9:
-            _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), TRAIL_RGBA,
-                      connector=(radius, a, b))
-
-
-def _add_target(scene, xy, radius: float, thickness: float, segments: int = 48) -> None:
-    """A red ring of ``radius`` [m] on the landing plane around the target and a dot at its centre."""
-    x, y = float(xy[0]), float(xy[1])
-    angles = np.linspace(0.0, 2.0 * math.pi, segments + 1)
-    ring = np.stack([x + radius * np.cos(angles), y + radius * np.sin(angles), np.full_like(angles, thickness)], axis=1)
-    for a, b in zip(ring[:-1], ring[1:]):
-        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), TARGET_RGBA,
-                  connector=(thickness, a, b))
-    _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, (0.15 * radius, 0.002, 0.0), (x, y, 0.002), TARGET_RGBA)
-
-
-def _add_marker(scene, xy, scale: float, planned: bool) -> None:
-    x, y = float(xy[0]), float(xy[1])
-    if planned:  # blue cross on the plane and a tall thin pin
-        rgba, arm, pin, pin_r = PLANNED_RGBA, 1.4 * scale, 3.0 * scale, 0.06 * scale
-        for angle in (math.pi / 4, -math.pi / 4):
-            c, s = math.cos(angle), math.sin(angle)
-            mat = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-            _add_geom(scene, mujoco.mjtGeom.mjGEOM_BOX, (arm, 0.12 * scale, 0.004 * scale),
-                      (x, y, 0.012 * scale), rgba, mat=mat)
-    else:  # yellow disc on the plane and a short thick pin
-        rgba, pin, pin_r = SIMULATED_RGBA, 2.0 * scale, 0.12 * scale
-        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, (scale, 0.004 * scale, 0.0),
-                  (x, y, 0.006 * scale), rgba)
-    _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), rgba,
-              connector=(pin_r, (x, y, 0.0), (x, y, pin)))
-    _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (2.5 * pin_r,) * 3, (x, y, pin), rgba)
-
-
-# --------------------------------------------------------------------------------------------------
 # Rendering
 
 
@@ -332,12 +301,60 @@ def _check_rollout(model: mujoco.MjModel, times, qpos):
     return times, qpos
 
 
+def render_model(model: mujoco.MjModel, width: int, height: int) -> mujoco.MjModel:
+    """The copy of ``model`` that renders a video: a brighter headlight and an off-screen buffer of
+    exactly width x height [pixels]; the far plane is set later, from the fitted camera.
+
+    The buffer size does not change the pixels (MuJoCo renders into a viewport of the frame's size
+    at the buffer's corner; tests/test_render.py compares the two), but llvmpipe clears and
+    resolves the whole multisampled buffer every frame, so a 1920 x 1080 buffer for a 640 x 480
+    frame costs time for nothing."""
+    model = copy.deepcopy(model)
+    model.vis.global_.offwidth = int(width)
+    model.vis.global_.offheight = int(height)
+    model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT
+    model.vis.headlight.diffuse[:] = HEADLIGHT_DIFFUSE
+    return model
+
+
+def prepare_frames(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, *, ball_body: str = "ball",
+                   release_time: float | None = None, planned_landing=None, simulated_landing=None,
+                   overlay: list[str] | None = None, fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH,
+                   height: int = DEFAULT_HEIGHT, slowmo: float = 1.0, camera: str | None = None,
+                   tail: float = 0.5) -> tuple[mujoco.MjModel, FrameSet]:
+    """(the model copy that renders, the frames to draw) of what :func:`render_throw` would render
+    with the same arguments, without rendering: for drawing frames with
+    :class:`simthrow.render.frames.FrameSource` (or a bare renderer, as the benchmark does)."""
+    check_video_options(fps=fps, width=width, height=height, slowmo=slowmo, tail=tail, suffix=".gif")
+    times, qpos, ball, planned, simulated = _check_inputs(model, times, qpos, ball_body, release_time,
+                                                          planned_landing, simulated_landing, camera)
+    model = render_model(model, width, height)
+    frames, _ = _frame_set(model, times, qpos, ball, release_time=release_time, planned=planned,
+                           simulated=simulated, overlay=overlay, fps=fps, width=width, height=height,
+                           slowmo=slowmo, tail=tail, camera=camera)
+    return model, frames
+
+
+def _check_inputs(model, times, qpos, ball_body, release_time, planned_landing, simulated_landing, camera):
+    """(times, qpos, ball body id, planned xy, simulated xy) checked; RenderError for bad input."""
+    times, qpos = _check_rollout(model, times, qpos)
+    ball = _body_id(model, ball_body)
+    planned = _landing_xy(planned_landing, "planned_landing")
+    simulated = _landing_xy(simulated_landing, "simulated_landing")
+    if camera is not None:
+        check_camera(model, camera)
+    if release_time is not None and not math.isfinite(release_time):
+        raise RenderError(f"release_time must be finite, got {release_time!r}")
+    return times, qpos, ball, planned, simulated
+
+
 def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, path, *,
                  ball_body: str = "ball", release_time: float | None = None,
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
                  fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
                  slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5,
-                 target=None, target_radius: float = TARGET_RING_RADIUS) -> RenderInfo:
+                 workers: int | None = None, progress: bool = False, target=None,
+                 target_radius: float = TARGET_RING_RADIUS) -> RenderInfo:
     """Render a rollout to a video file and return what was written.
 
     model: the model simulated; times: (T,) [s], strictly increasing; qpos: (T, nq) full model qpos
@@ -347,7 +364,13 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     the landing points; [] for none); fps: video frame rate [1/s]; width, height [pixels]; slowmo:
     video seconds per simulated second (1 = real time, 4 = four times slower); camera: a model
     camera's name, or None for the automatic free camera; tail: hold of the final state [s of video];
+    workers: rendering processes, this one included (None: one per CPU; 1 renders in this process
+    without starting any other); progress: a tqdm bar on stderr while the frames are rendered;
     target: (x, y) [m] of an aimed throw's target, drawn as a red ring of ``target_radius`` [m].
+
+    With several workers the frames are rendered in parallel, this process and workers - 1 worker
+    processes each taking every workers-th distinct frame, and streamed to the encoder in order
+    (:mod:`simthrow.render.frames`); the pixels are the same as with ``workers=1``.
 
     The file is written to a temporary file in the same folder and renamed into place, so an
     interrupted render never leaves a half-written video at ``path``. The model is not modified
@@ -355,26 +378,68 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     """
     path = check_video_path(path)
     check_video_options(fps=fps, width=width, height=height, slowmo=slowmo, tail=tail, suffix=path.suffix)
-    times, qpos = _check_rollout(model, times, qpos)
-    ball = _body_id(model, ball_body)
-    planned = _landing_xy(planned_landing, "planned_landing")
-    simulated = _landing_xy(simulated_landing, "simulated_landing")
+    times, qpos, ball, planned, simulated = _check_inputs(model, times, qpos, ball_body, release_time,
+                                                          planned_landing, simulated_landing, camera)
+    workers = check_workers(workers)
     target_xy = _landing_xy(target, "target")
-    if target_xy is not None and not (math.isfinite(target_radius) and target_radius > 0):
-        raise RenderError(f"target_radius must be finite and positive, got {target_radius!r}")
-    if camera is not None:
-        check_camera(model, camera)
-    if release_time is not None and not math.isfinite(release_time):
-        raise RenderError(f"release_time must be finite, got {release_time!r}")
-
-    model = copy.deepcopy(model)
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
-    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
-    model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT
-    model.vis.headlight.diffuse[:] = HEADLIGHT_DIFFUSE
-    data = mujoco.MjData(model)
-
+    if target_xy is not None and not (isinstance(target_radius, (int, float)) and math.isfinite(target_radius)
+                                      and target_radius > 0):
+        raise RenderError(f"target_radius must be a positive length in metres, got {target_radius!r}")
+    model = render_model(model, width, height)
     start = time.perf_counter()
+    n_frames = frame_count(float(times[-1] - times[0]), fps, slowmo, tail)
+    tmp = None
+    bar = None
+    try:
+        # Workers start now and load the model while this process prepares the frames.
+        with FrameSource(model, width, height, min(workers, n_frames)) as source:
+            frames, camera_used = _frame_set(model, times, qpos, ball, release_time=release_time,
+                                             planned=planned, simulated=simulated, overlay=overlay, fps=fps,
+                                             width=width, height=height, slowmo=slowmo, tail=tail, camera=camera,
+                                             target=target_xy, target_radius=float(target_radius))
+            writer_path = _temp_video_path(path)
+            tmp = writer_path
+            import mediapy
+
+            codec = "gif" if path.suffix.lower() == ".gif" else "h264"
+            if progress:
+                from tqdm.auto import tqdm
+
+                bar = tqdm(total=frames.frames, desc=f"render {path.name}", unit="frame", file=sys.stderr)
+            with mediapy.VideoWriter(writer_path, (height, width), fps=fps, codec=codec) as writer:
+                for frame in source.frames(frames):
+                    writer.add_image(frame)
+                    if bar is not None:
+                        bar.update()
+        publish(writer_path, path)
+        tmp = None
+    except SimthrowError:
+        raise
+    except Exception as exc:
+        text = " ".join(str(exc).split())
+        if "OpenGL platform library has not been loaded" in text:
+            text = ("MuJoCo has no off-screen OpenGL context, probably because mujoco was imported before "
+                    "MUJOCO_GL was set: set MUJOCO_GL=egl in the environment, or import simthrow before mujoco")
+        raise RenderError(f"rendering {path.name!r} failed: {text}") from exc
+    finally:
+        if bar is not None:
+            bar.close()
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+    elapsed = time.perf_counter() - start
+    return RenderInfo(path=path, frames=frames.frames, fps=float(fps), width=int(width), height=int(height),
+                      duration=frames.frames / fps, sim_start=float(times[0]), sim_end=float(times[-1]),
+                      slowmo=float(slowmo), tail=float(tail), camera=camera_used, render_seconds=elapsed,
+                      workers=source.workers)
+
+
+def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulated, overlay, fps, width,
+               height, slowmo, tail, camera, target=None,
+               target_radius: float = TARGET_RING_RADIUS) -> tuple[FrameSet, CameraView | str]:
+    """(the frames to draw, the camera used): frame times and qpos, the ball's path, the fitted
+    camera (which sets ``model.vis.map.zfar``), the decorations and the text of every frame;
+    target (x, y) [m] or None: an aimed throw's target ring, also kept in the camera's view."""
+    data = mujoco.MjData(model)
     t_frames = frame_times(float(times[0]), float(times[-1]), fps, slowmo, tail)
     q_frames = np.array([sample_qpos(model, times, qpos, t) for t in t_frames])
 
@@ -400,7 +465,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     left = summary_lines(None, planned, simulated) if overlay is None else [str(s) for s in overlay]
     legend = ([("planned landing", PLANNED_RGBA)] if planned is not None else []) + \
              ([("simulated landing", SIMULATED_RGBA)] if simulated is not None else []) + \
-             ([("target", TARGET_RGBA)] if target_xy is not None else []) + \
+             ([("target", TARGET_RGBA)] if target is not None else []) + \
              [("ball trail", TRAIL_RGBA)]
     text = Overlay(width, height, left, legend)
 
@@ -408,18 +473,16 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
         points = [np.concatenate(extent)] if extent else []
         points += [ball_xyz, np.zeros((1, 3))]
         points += [np.array([[*xy, 0.0]]) for xy in (planned, simulated) if xy is not None]
-        if target_xy is not None:
-            points.append(np.array([[target_xy[0] + dx, target_xy[1] + dy, 0.0] for dx, dy in
+        if target is not None:
+            points.append(np.array([[target[0] + dx, target[1] + dy, 0.0] for dx, dy in
                                     ((target_radius, 0), (-target_radius, 0), (0, target_radius), (0, -target_radius))]))
         view = fit_camera(np.concatenate(points), direction, fovy=float(model.vis.global_.fovy),
                           aspect=width / height, top=text.top_fraction, bottom=text.bottom_fraction)
-        cam = view.to_mjv()
         depth = view.distance + float(np.max(np.abs(np.concatenate(points) - view.lookat)))
         model.vis.map.zfar = max(float(model.vis.map.zfar), 4.0 * depth / max(float(model.stat.extent), 1e-6))
         view_height = 2.0 * view.distance * math.tan(math.radians(model.vis.global_.fovy) / 2.0)
         camera_used: CameraView | str = view
     else:
-        cam = camera
         camera_used = camera
         span = np.ptp(np.concatenate([ball_xyz, np.zeros((1, 3))]), axis=0).max()
         view_height = max(1.2 * span, 1.0)
@@ -434,54 +497,19 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
 
     trail_start = int(np.searchsorted(t_frames, t_release, side="right"))
     stride = max(1, math.ceil((len(t_frames) - trail_start) / MAX_TRAIL_POINTS))
-    tmp = None
-    try:
-        writer_path = _temp_video_path(path)
-        tmp = writer_path
-        import mediapy
-
-        codec = "gif" if path.suffix.lower() == ".gif" else "h264"
-        with mujoco.Renderer(model, height, width) as renderer, \
-                mediapy.VideoWriter(writer_path, (height, width), fps=fps, codec=codec) as writer:
-            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = SHADOWS
-            for k, (t, q) in enumerate(zip(t_frames, q_frames)):
-                data.qpos[:] = q
-                mujoco.mj_kinematics(model, data)
-                mujoco.mj_comPos(model, data)
-                mujoco.mj_camlight(model, data)
-                renderer.update_scene(data, cam)
-                scene = renderer.scene
-                if t >= t_release:
-                    trail = [release_xyz] + [ball_xyz[j] for j in range(trail_start, k, stride)] + [ball_xyz[k]]
-                    _add_trail(scene, np.array(trail), trail_radius)
-                if ball_rgba is not None:
-                    _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (ball_radius,) * 3, ball_xyz[k], ball_rgba)
-                if target_xy is not None:
-                    _add_target(scene, target_xy, target_radius, 0.25 * marker_scale)
-                if planned is not None:
-                    _add_marker(scene, planned, marker_scale, planned=True)
-                if simulated is not None:
-                    _add_marker(scene, simulated, marker_scale, planned=False)
-                frame = renderer.render()
-                writer.add_image(text.draw(frame, _clock(t, slowmo, release_time, float(times[-1]),
-                                                         simulated is not None)))
-        publish(writer_path, path)
-        tmp = None
-    except SimthrowError:
-        raise
-    except Exception as exc:
-        text = " ".join(str(exc).split())
-        if "OpenGL platform library has not been loaded" in text:
-            text = ("MuJoCo has no off-screen OpenGL context, probably because mujoco was imported before "
-                    "MUJOCO_GL was set: set MUJOCO_GL=egl in the environment, or import simthrow before mujoco")
-        raise RenderError(f"rendering {path.name!r} failed: {text}") from exc
-    finally:
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
-    elapsed = time.perf_counter() - start
-    return RenderInfo(path=path, frames=len(t_frames), fps=float(fps), width=int(width), height=int(height),
-                      duration=len(t_frames) / fps, sim_start=float(times[0]), sim_end=float(times[-1]),
-                      slowmo=float(slowmo), tail=float(tail), camera=camera_used, render_seconds=elapsed)
+    trails = tuple(trail_segments([release_xyz] + [ball_xyz[j] for j in range(trail_start, k, stride)] + [ball_xyz[k]])
+                   if t >= t_release else np.zeros((0, 2, 3)) for k, t in enumerate(t_frames))
+    clocks = tuple(_clock(t, slowmo, release_time, float(times[-1]), simulated is not None) for t in t_frames)
+    frames = FrameSet(width=int(width), height=int(height), zfar=float(model.vis.map.zfar),
+                      camera=camera_used, shadows=SHADOWS,
+                      qpos=q_frames, ball=ball_xyz, trails=trails, trail_radius=trail_radius,
+                      ball_radius=ball_radius, ball_rgba=ball_rgba,
+                      planned=None if planned is None else tuple(planned),
+                      simulated=None if simulated is None else tuple(simulated),
+                      marker_scale=marker_scale, text_left=tuple(text.left), legend=tuple(text.legend),
+                      clocks=clocks, target=None if target is None else tuple(float(t) for t in target),
+                      target_radius=float(target_radius))
+    return frames, camera_used
 
 
 def _clock(t: float, slowmo: float, release_time: float | None, t_end: float, landed: bool) -> str:
