@@ -14,7 +14,7 @@ from simthrow.errors import SimthrowError
 from simthrow.cli.common import ArgumentParser, CliError
 from simthrow.cli.notices import compile_notice
 
-SUBCOMMANDS = ("rsop", "ktop", "validate", "robustness", "plan", "replay", "experiment", "design")
+SUBCOMMANDS = ("rsop", "ktop", "validate", "aim", "reach", "robustness", "plan", "replay", "experiment", "design")
 """Modules of simthrow.cli that define a subcommand, in help order."""
 
 

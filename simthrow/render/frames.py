@@ -67,6 +67,7 @@ from simthrow.render.overlay import Overlay
 PLANNED_RGBA = (0.15, 0.45, 1.0, 1.0)
 SIMULATED_RGBA = (1.0, 0.8, 0.05, 1.0)
 TRAIL_RGBA = (0.95, 0.95, 0.95, 0.8)
+TARGET_RGBA = (0.9, 0.12, 0.12, 1.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +79,8 @@ class FrameSet:
     qpos: (F, nq) per frame; ball: (F, 3) [m] ball centre per frame; trails: F arrays (S, 2, 3) [m]
     of the trail segments drawn in each frame; trail_radius [m]; ball_radius [m] and ball_rgba of
     the halo sphere round the ball (None: no halo); planned, simulated: (x, y) [m] landing markers
-    or None; marker_scale [m]; text_left, legend: the overlay's fixed text; clocks: F clock lines.
+    or None; marker_scale [m]; text_left, legend: the overlay's fixed text; clocks: F clock lines;
+    target: (x, y) [m] of an aimed throw's target, drawn as a red ring of target_radius [m], or None.
     """
 
     width: int
@@ -98,6 +100,8 @@ class FrameSet:
     text_left: tuple
     legend: tuple
     clocks: tuple
+    target: tuple | None = None
+    target_radius: float = 0.1
 
     @property
     def frames(self) -> int:
@@ -146,6 +150,17 @@ def _add_trail(scene, segments: np.ndarray, radius: float) -> None:
     for a, b in segments:
         _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), TRAIL_RGBA,
                   connector=(radius, a, b))
+
+
+def _add_target(scene, xy, radius: float, thickness: float, segments: int = 48) -> None:
+    """A red ring of ``radius`` [m] on the landing plane around the target and a dot at its centre."""
+    x, y = float(xy[0]), float(xy[1])
+    angles = np.linspace(0.0, 2.0 * math.pi, segments + 1)
+    ring = np.stack([x + radius * np.cos(angles), y + radius * np.sin(angles), np.full_like(angles, thickness)], axis=1)
+    for a, b in zip(ring[:-1], ring[1:]):
+        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), TARGET_RGBA,
+                  connector=(thickness, a, b))
+    _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, (0.15 * radius, 0.002, 0.0), (x, y, 0.002), TARGET_RGBA)
 
 
 def _add_marker(scene, xy, scale: float, planned: bool) -> None:
@@ -201,6 +216,8 @@ class FramePainter:
         _add_trail(scene, f.trails[k], f.trail_radius)
         if f.ball_rgba is not None:
             _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (f.ball_radius,) * 3, f.ball[k], f.ball_rgba)
+        if f.target is not None:
+            _add_target(scene, f.target, f.target_radius, 0.25 * f.marker_scale)
         if f.planned is not None:
             _add_marker(scene, f.planned, f.marker_scale, planned=True)
         if f.simulated is not None:

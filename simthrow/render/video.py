@@ -47,6 +47,7 @@ from simthrow.render.camera import CameraView, fit_camera
 from simthrow.render.frames import (
     PLANNED_RGBA,
     SIMULATED_RGBA,
+    TARGET_RGBA,
     TRAIL_RGBA,
     PARALLEL,
     FrameSet,
@@ -55,6 +56,9 @@ from simthrow.render.frames import (
     trail_segments,
 )
 from simthrow.render.overlay import Overlay, summary_lines
+
+TARGET_RING_RADIUS = 0.1
+"""[m] Radius of the ring drawn around an aimed throw's target (about a small bin's opening)."""
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 """Video file types render_throw writes: H.264 MP4, or an animated GIF."""
@@ -350,7 +354,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
                  fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
                  slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5,
-                 workers: int | None = None, parallel: str = "threads", progress: bool = False) -> RenderInfo:
+                 workers: int | None = None, parallel: str = "threads", progress: bool = False, target=None,
+                 target_radius: float = TARGET_RING_RADIUS) -> RenderInfo:
     """Render a rollout to a video file and return what was written.
 
     model: the model simulated; times: (T,) [s], strictly increasing; qpos: (T, nq) full model qpos
@@ -363,7 +368,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     workers: rendering processes, this one included (None: one per CPU; 1 renders in this process
     without starting any other); parallel: how several workers render, "threads" (threads of this
     process, each with its own renderer) or "processes" (this process and workers - 1 worker
-    processes); progress: a tqdm bar on stderr while the frames are rendered.
+    processes); progress: a tqdm bar on stderr while the frames are rendered;
+    target: (x, y) [m] of an aimed throw's target, drawn as a red ring of ``target_radius`` [m].
 
     With several workers the frames are rendered in parallel, each lane taking every workers-th
     distinct frame, and streamed to the encoder in order (:mod:`simthrow.render.frames`); the
@@ -380,6 +386,10 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     workers = check_workers(workers)
     if parallel not in PARALLEL:
         raise RenderError(f"parallel must be one of {', '.join(PARALLEL)}, got {parallel!r}")
+    target_xy = _landing_xy(target, "target")
+    if target_xy is not None and not (isinstance(target_radius, (int, float)) and math.isfinite(target_radius)
+                                      and target_radius > 0):
+        raise RenderError(f"target_radius must be a positive length in metres, got {target_radius!r}")
     model = render_model(model, width, height)
     start = time.perf_counter()
     n_frames = frame_count(float(times[-1] - times[0]), fps, slowmo, tail)
@@ -390,7 +400,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
         with FrameSource(model, width, height, min(workers, n_frames), parallel=parallel) as source:
             frames, camera_used = _frame_set(model, times, qpos, ball, release_time=release_time,
                                              planned=planned, simulated=simulated, overlay=overlay, fps=fps,
-                                             width=width, height=height, slowmo=slowmo, tail=tail, camera=camera)
+                                             width=width, height=height, slowmo=slowmo, tail=tail, camera=camera,
+                                             target=target_xy, target_radius=float(target_radius))
             writer_path = _temp_video_path(path)
             tmp = writer_path
             import mediapy
@@ -428,9 +439,11 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
 
 
 def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulated, overlay, fps, width,
-               height, slowmo, tail, camera) -> tuple[FrameSet, CameraView | str]:
+               height, slowmo, tail, camera, target=None,
+               target_radius: float = TARGET_RING_RADIUS) -> tuple[FrameSet, CameraView | str]:
     """(the frames to draw, the camera used): frame times and qpos, the ball's path, the fitted
-    camera (which sets ``model.vis.map.zfar``), the decorations and the text of every frame."""
+    camera (which sets ``model.vis.map.zfar``), the decorations and the text of every frame;
+    target (x, y) [m] or None: an aimed throw's target ring, also kept in the camera's view."""
     data = mujoco.MjData(model)
     t_frames = frame_times(float(times[0]), float(times[-1]), fps, slowmo, tail)
     q_frames = np.array([sample_qpos(model, times, qpos, t) for t in t_frames])
@@ -457,6 +470,7 @@ def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulate
     left = summary_lines(None, planned, simulated) if overlay is None else [str(s) for s in overlay]
     legend = ([("planned landing", PLANNED_RGBA)] if planned is not None else []) + \
              ([("simulated landing", SIMULATED_RGBA)] if simulated is not None else []) + \
+             ([("target", TARGET_RGBA)] if target is not None else []) + \
              [("ball trail", TRAIL_RGBA)]
     text = Overlay(width, height, left, legend)
 
@@ -464,6 +478,9 @@ def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulate
         points = [np.concatenate(extent)] if extent else []
         points += [ball_xyz, np.zeros((1, 3))]
         points += [np.array([[*xy, 0.0]]) for xy in (planned, simulated) if xy is not None]
+        if target is not None:
+            points.append(np.array([[target[0] + dx, target[1] + dy, 0.0] for dx, dy in
+                                    ((target_radius, 0), (-target_radius, 0), (0, target_radius), (0, -target_radius))]))
         view = fit_camera(np.concatenate(points), direction, fovy=float(model.vis.global_.fovy),
                           aspect=width / height, top=text.top_fraction, bottom=text.bottom_fraction)
         depth = view.distance + float(np.max(np.abs(np.concatenate(points) - view.lookat)))
@@ -495,7 +512,8 @@ def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulate
                       planned=None if planned is None else tuple(planned),
                       simulated=None if simulated is None else tuple(simulated),
                       marker_scale=marker_scale, text_left=tuple(text.left), legend=tuple(text.legend),
-                      clocks=clocks)
+                      clocks=clocks, target=None if target is None else tuple(float(t) for t in target),
+                      target_radius=float(target_radius))
     return frames, camera_used
 
 
