@@ -78,9 +78,20 @@ def test_flight_is_exactly_ballistic(throws):
         assert r.landing_time - r.release_time == pytest.approx(float(ballistics.flight_time(p, v)), abs=1e-9)
 
 
-def test_landing_is_the_downward_crossing_interpolated_on_the_parabola(throws):
-    arm, sol, traj, r = throws["rr"]
-    # the rr optimum is released below the landing plane and rises through it before it lands
+def test_landing_is_the_downward_crossing_interpolated_on_the_parabola(arms):
+    # The RR's KTOP has two optima of the same distance (to 1e-12 m): one released above the landing
+    # plane, one below it that rises through the plane before it lands. The local solve from a
+    # guess near the second one gives the throw this test needs.
+    from simthrow.optimize.solve import problem_for, solution_from
+    from simthrow.optimize.solvers import solve_local
+
+    arm = arms["rr"]
+    prob = problem_for(arm, "ktop", accel=ACCEL, jerk=JERK)
+    res = solve_local(prob, np.array([5.16, 0.19, -np.pi, -np.pi]))
+    sol = solution_from(arm, prob, res, procedure="local", seed=None, solve_time=0.0)
+    traj = plan_throw(sol.q, sol.qdot, sol.limits)
+    r = simulate(arm, traj)
+    assert sol.distance == pytest.approx(optimize(arm, "ktop", accel=ACCEL, jerk=JERK).distance, rel=1e-9)
     assert r.ball_release_position[2] < 0
     z = ball_centre(r)[:, 2]
     k = r.landing_index

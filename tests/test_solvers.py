@@ -205,7 +205,7 @@ def test_the_multistart_solve_never_returns_an_infeasible_local_result(arms, mon
     assert len(calls) > 1
     assert prob.violation(best.x)[0] <= solvers.FEASIBILITY_TOL
     feasible = [c.f for c in calls[1:] if prob.violation(c.x)[0] <= solvers.FEASIBILITY_TOL]
-    assert best.f == max(feasible)
+    assert best.f == pytest.approx(max(feasible), rel=10 * solvers.TIE_TOL)  # ties within TIE_TOL keep the first
 
 
 # --- the global KTOP solve: one optimum for every seed ------------------------------------------------
