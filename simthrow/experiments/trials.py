@@ -19,10 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simthrow.optimize import _kernels, _sqp
-from simthrow.flight import vacuum as ballistics
-from simthrow.optimize.problems import Objective, ThrowProblem
-from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_procedure, run_procedure
+from simthrow.optimize.problems import ThrowProblem
+from simthrow.optimize.solvers import warm_up, DEFAULT_LOCAL, PROCEDURES, check_procedure, run_procedure
 from simthrow.experiments.parallel import trial_rng
 
 SUCCESS_TOLERANCE = 0.05
@@ -38,22 +36,6 @@ OUTCOME_FIELDS = ("distance", "guess_distance", "time_s", "iterations", "converg
 def procedure_number(procedure: str) -> int:
     """1 for "opt1", ..., 11 for "opt11"."""
     return list(PROCEDURES).index(check_procedure(procedure)) + 1
-
-
-def warm_up(problem: ThrowProblem) -> None:
-    """Load (or compile) the numba kernels in this process, so no trial's time includes it."""
-    x = 0.5 * (problem.lower + problem.upper) + 0.1 * (problem.upper - problem.lower)
-    arrays = problem.chain.arrays
-    for objective in Objective:
-        _kernels.objective_and_gradient(*arrays, x, objective.code, ballistics.G)
-    _kernels.reach_and_gradient(*arrays, x, ballistics.G)
-    for posed in (problem, problem.variant(reach_constraint=True)):  # the compiled SQP's kernels
-        terms = posed.compiled_terms()
-        if terms is not None:
-            _sqp.solve_vacuum(terms, x, posed.lower, posed.upper, 2, 1e-12, 1e-12, 1e-10)
-            _sqp.best_of_vacuum(terms, x[None, :])
-            _sqp.values_vacuum(terms, x[None, :])
-            _sqp.constraint_violation_vacuum(terms, x)
 
 
 def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, trials,

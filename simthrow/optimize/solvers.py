@@ -17,7 +17,7 @@ from scipy.optimize import minimize
 from simthrow.errors import InputError
 from simthrow.optimize import _sqp
 from simthrow.model.limits import max_speed_for_displacement
-from simthrow.optimize.problems import ThrowProblem
+from simthrow.optimize.problems import Objective, ThrowProblem
 
 # (objective, reach constraint Eq. 13, guess strategy, population size)
 PROCEDURES = {
@@ -239,3 +239,19 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
         best = LocalResult(x=x, f=float(posed.value(x)[0]), x_guess=x, f_guess=float(posed.value(x)[0]),
                            iterations=0, converged=False)
     return best
+
+
+def warm_up(problem: ThrowProblem) -> None:
+    """Load (or compile) the numba kernels of ``problem`` and of the compiled local solver in this
+    process, so that no timed trial includes it (experiment workers call it first)."""
+    x = 0.5 * (problem.lower + problem.upper) + 0.1 * (problem.upper - problem.lower)
+    for objective in Objective:  # the problem's own compiled objective and constraint kernels
+        problem.variant(objective=objective).value_and_gradient_one(x)
+    problem.variant(reach_constraint=True).constraints(x)
+    for posed in (problem, problem.variant(reach_constraint=True)):  # the compiled SQP's kernels
+        terms = posed.compiled_terms()
+        if terms is not None:
+            _sqp.solve_vacuum(terms, x, posed.lower, posed.upper, 2, 1e-12, 1e-12, 1e-10)
+            _sqp.best_of_vacuum(terms, x[None, :])
+            _sqp.values_vacuum(terms, x[None, :])
+            _sqp.constraint_violation_vacuum(terms, x)
