@@ -19,7 +19,7 @@ import time
 from _machine import load, load_line, with_machine
 
 from simthrow.model.arm import Arm
-from simthrow.experiments.parallel import default_jobs
+from simthrow.parallel import default_jobs
 from simthrow.experiments.rsop import rsop_table
 
 ARMS = ("rr", "rrr", "6r")

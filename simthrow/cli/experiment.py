@@ -34,7 +34,7 @@ def positive_list(text: str) -> list:
 
 def add_run_options(parser: argparse.ArgumentParser, *, seed: bool = False, json: bool = False) -> None:
     """--jobs, --backend, --scheduler, --out, --progress/--no-progress (and --seed, --json if asked)."""
-    from simthrow.experiments.parallel import BACKENDS, default_jobs
+    from simthrow.parallel import BACKENDS, default_jobs
 
     group = parser.add_argument_group("running")
     group.add_argument("--jobs", type=job_count, default=None, metavar="K",

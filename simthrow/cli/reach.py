@@ -10,7 +10,7 @@ from pathlib import Path
 
 from simthrow.cli.common import (CliError, add_air_options, add_arm_options, add_limit_options, arm_from_args,
                                  flight_from_args, limits_from_args, positive_int)
-from simthrow.experiments.parallel import default_jobs
+from simthrow.parallel import default_jobs
 from simthrow.io import atomic_write, to_json
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.pipeline.config import ThrowConfig

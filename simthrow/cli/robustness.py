@@ -14,7 +14,7 @@ from simthrow.io import to_json
 
 
 def add_parser(sub) -> None:
-    from simthrow.experiments.parallel import BACKENDS, default_jobs
+    from simthrow.parallel import BACKENDS, default_jobs
     from simthrow.pipeline.robustness import FLIGHTS
 
     p = sub.add_parser("robustness", help="landing dispersion of a throw under release-time and speed errors",

@@ -26,7 +26,7 @@ from simthrow.model.arm import BUILTIN_SITE, Arm
 from simthrow.optimize.solve import problem_for
 from simthrow.io import jsonable
 from simthrow.optimize.solvers import solve
-from simthrow.experiments.parallel import batches, default_jobs, run_tasks
+from simthrow.parallel import batches, default_jobs, run_tasks
 
 DESIGN_VELOCITY = math.pi
 """Joint speed limit [rad/s] of both design studies."""

@@ -27,7 +27,7 @@ from simthrow.optimize.solve import problem_for
 from simthrow.optimize.problems import ThrowProblem
 from simthrow.io import jsonable
 from simthrow.optimize.solvers import DEFAULT_LOCAL, check_local, check_procedure, run_procedure, solve
-from simthrow.experiments.parallel import batches, default_jobs, run_tasks, trial_rng
+from simthrow.parallel import batches, default_jobs, run_tasks, trial_rng
 from simthrow.experiments.trials import FEASIBLE_TOL, SUCCESS_TOLERANCE, procedure_number, warm_up
 
 HIT_TOLERANCE = 1e-3

@@ -17,7 +17,7 @@ from simthrow.optimize.solve import problem_for
 from simthrow.optimize.problems import ThrowProblem
 from simthrow.io import jsonable
 from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_procedure, check_local
-from simthrow.experiments.parallel import batch_size, batches, default_jobs, run_tasks
+from simthrow.parallel import batch_size, batches, default_jobs, run_tasks
 from simthrow.experiments.trials import BatchMeasures, measure, procedure_number, run_batch
 
 STUDY_TRIALS = 1000

@@ -1,7 +1,7 @@
 """Trials of one optimisation procedure and the study's measures of a batch of them (spec section 3).
 
 A trial is one run of a procedure (its initial guess, then one local SQP solve) with its own random
-generator (see :func:`simthrow.experiments.parallel.trial_rng`). Its outcome is measured as a throw:
+generator (see :func:`simthrow.parallel.trial_rng`). Its outcome is measured as a throw:
 
 - distance: Dc [m] of the final release state, 0 when that state never reaches the landing plane
   (whatever objective the procedure optimised, Eq. 11 or Eq. 12);
@@ -21,7 +21,7 @@ import numpy as np
 
 from simthrow.optimize.problems import ThrowProblem
 from simthrow.optimize.solvers import warm_up, DEFAULT_LOCAL, PROCEDURES, check_procedure, run_procedure
-from simthrow.experiments.parallel import trial_rng
+from simthrow.parallel import trial_rng
 
 SUCCESS_TOLERANCE = 0.05
 """A trial succeeds when its distance is within 5 % of the best of its batch (spec section 3)."""

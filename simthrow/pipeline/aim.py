@@ -15,7 +15,7 @@ search, and the robust answer is the least sensitive hit of all those local solv
 more sensitive than the default's.
 
 :func:`aim_targets` aims at many targets in parallel (joblib through
-:func:`simthrow.experiments.parallel.run_tasks`; one :class:`Aimer` per batch of targets, so the
+:func:`simthrow.parallel.run_tasks`; one :class:`Aimer` per batch of targets, so the
 random population is drawn once per batch from the same seed: every target's answer depends only
 on the seed and the target, never on the batching or the number of workers). The workers get the arm
 with its MjSpec as MJCF text (an MjSpec does not pickle); one job runs in this process.
@@ -263,7 +263,7 @@ def _aim_batch(portable, config: ThrowConfig, robust: bool, targets) -> list:
 def aim_targets(arm: Arm, targets, config: ThrowConfig = ThrowConfig(), *, robust: bool = False, jobs: int = 1,
                 backend: str = "loky", progress: bool = False) -> TargetTable:
     """Aim at every target (N, 2) [m] in parallel; one row per target, in order."""
-    from simthrow.experiments.parallel import batch_size, batches, run_tasks
+    from simthrow.parallel import batch_size, batches, run_tasks
 
     targets = np.asarray(targets, dtype=float).reshape(-1, 2)
     config = config.with_(video=None)

@@ -106,7 +106,7 @@ def reach(arm: Arm, config: ThrowConfig = ThrowConfig(), *, azimuths: int = DEFA
           backend: str = "loky", progress: bool = False) -> ReachMap:
     """Least and greatest throw distance by azimuth (and optionally the sensitivity map) under the
     limits, flight model and seed of ``config``; azimuths: how many over the full turn."""
-    from simthrow.experiments.parallel import batch_size, batches, run_tasks
+    from simthrow.parallel import batch_size, batches, run_tasks
 
     if isinstance(azimuths, bool) or not isinstance(azimuths, int) or azimuths < 1:
         raise InputError(f"azimuths must be a positive integer, got {azimuths!r}")

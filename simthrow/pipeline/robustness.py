@@ -59,7 +59,7 @@ import mujoco
 import numpy as np
 
 from simthrow.errors import InputError, SimulationError
-from simthrow.experiments.parallel import batch_size, batches, default_jobs, run_tasks, trial_rng
+from simthrow.parallel import batch_size, batches, default_jobs, run_tasks, trial_rng
 from simthrow.flight.base import FlightModel
 from simthrow.flight.vacuum import VACUUM
 from simthrow.io import atomic_write, jsonable
