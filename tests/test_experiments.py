@@ -10,7 +10,8 @@ import pytest
 
 from simthrow.cli import main
 from simthrow.errors import SimthrowError
-from simthrow.experiments import parallel, report
+from simthrow import parallel
+from simthrow.experiments import report
 from simthrow.experiments.global_compare import compare_global
 from simthrow.experiments.ktop import ktop_sweep
 from simthrow.experiments.pendulum import pendulum_arm, pendulum_curves
