@@ -166,6 +166,9 @@ def run_procedure(problem: ThrowProblem, procedure: str, rng: np.random.Generato
     return solve_local(posed, guess, local=local)
 
 
+TIE_TOL = 1e-12
+"""Relative margin by which a later start's result must beat the best so far to replace it."""
+
 CENTRE_POWER = 3.0
 """Concentration of the KTOP's second population towards the middle of each joint's range."""
 
@@ -207,6 +210,7 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
     rng = np.random.default_rng(seed)
     posed = problem.variant(objective="eq12")
     terms = posed.compiled_terms() if local == "sqp" else None
+    tie = TIE_TOL if local == "sqp" else 0.0
 
     def ranked(cands, count):
         values = _sqp.values_vacuum(terms, cands) if terms is not None else posed.value(cands)
@@ -225,7 +229,10 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
             violation = posed.violation(r.x)[0]
         if violation > FEASIBILITY_TOL:
             continue
-        if best is None or r.f > best.f:
+        # an optimum found again (or its mirror image) within rounding keeps the earlier start's
+        # result, so which of equal optima is returned does not hang on the last bits (SLSQP's
+        # path keeps its old rule, strictly greater, so its documented results stay bit for bit)
+        if best is None or r.f > best.f + tie * max(1.0, abs(best.f)):
             best = r
     if best is None:  # no local solve ended feasible: report the best guess, which is feasible
         x = guesses[0]
