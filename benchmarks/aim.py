@@ -14,11 +14,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 
 import numpy as np
+from _machine import load, stamp
 
 from simthrow.model.arm import Arm
 from simthrow.model.limits import LimitOverrides
@@ -57,7 +56,7 @@ def main() -> None:
 
     arm = Arm.builtin(args.arm)
     targets = targets_for(arm, args.targets, args.seed)
-    load_before = os.getloadavg()
+    load_before = load()
     t0 = time.perf_counter()
     aimer = aimer_for(arm, ThrowConfig(limits=LimitOverrides(accel=10.0, jerk=100.0)))
     build = time.perf_counter() - t0
@@ -89,10 +88,7 @@ def main() -> None:
                                      "hits": sum(r.hit for r in table.rows),
                                      "largest_miss_mm": max(r.miss for r in table.rows if r.hit) * 1e3}
         out["batch_aim_plan_simulate"] = batch
-    out["loadavg_before"] = load_before
-    out["loadavg_after"] = os.getloadavg()
-    out["cpus"] = os.cpu_count()
-    out["python"] = platform.python_version()
+    out.update(stamp(load_before))
     print(json.dumps(out, indent=2))
 
 
