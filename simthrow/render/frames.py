@@ -14,22 +14,23 @@ rather than in contiguous chunks, so the frames come back in video order and eve
 to the end) and drawing the text on them. The caller takes the frames in order and hands them to
 the encoder, which runs in its own ffmpeg process; each lane renders ahead of it.
 
-- ``parallel="threads"`` (the default): the lanes are threads of the calling process. MuJoCo's
-  bindings release the GIL while they render, so the lanes overlap; they share the model and
-  need no start-up beyond their EGL contexts. Measured on 2 cores at load 1.4 to 1.9: two lanes
-  drew the frames of the 6R throw of benchmarks/render.py 1.08 to 1.14 times as fast as one, for
-  the same CPU; with the encoding beside them, whole videos were not faster than with one lane
-  (docs/rendering.md, Speed).
-- ``parallel="processes"``: the lanes are worker processes (and, with :data:`LOCAL_SHARE`, the
-  calling process). They are started when the FrameSource is made, before the caller prepares
-  the frames, so their start-up (Python, imports, the pickled model, an EGL context: about 0.5 s
-  of CPU each) overlaps that work; each writes its finished RGB frames to its stdout pipe.
-  Workers are ``python -c`` subprocesses that receive the model and the FrameSet on stdin:
-  multiprocessing's ``spawn`` and ``forkserver`` would re-import the caller's main script in
-  every worker (so a script without an ``if __name__ == "__main__"`` guard would render
-  recursively), and ``fork`` is unsafe once the calling process owns an EGL display (after any
-  earlier render): the child inherits the display without llvmpipe's threads. On 2 cores they
-  were 1.03 to 1.05 times as fast as one lane: the start-up eats most of the gain.
+- ``parallel="processes"`` (the default): the lanes are worker processes (and, with
+  :data:`LOCAL_SHARE`, the calling process). They are started when the FrameSource is made,
+  before the caller prepares the frames, so their start-up (Python, imports, the pickled model, an
+  EGL context: about 0.5 s of CPU each) overlaps that work; each writes its finished RGB frames
+  to its stdout pipe. Workers are ``python -c`` subprocesses that receive the model and the
+  FrameSet on stdin: multiprocessing's ``spawn`` and ``forkserver`` would re-import the caller's
+  main script in every worker (so a script without an ``if __name__ == "__main__"`` guard would
+  render recursively), and ``fork`` is unsafe once the calling process owns an EGL display (after
+  any earlier render): the child inherits the display without llvmpipe's threads.
+- ``parallel="threads"``: the lanes are threads of the calling process. MuJoCo's bindings release
+  the GIL while they render, so the lanes overlap; they share the model and need no start-up
+  beyond their EGL contexts, but they share the calling process's llvmpipe and its threads.
+
+Measured on 2 cores (docs/rendering.md, Speed): without encoding, two thread lanes drew the frames
+of the 6R throw of benchmarks/render.py 1.08 to 1.14 times as fast as one, and two processes 0.97
+to 1.05 times; whole videos, with the encoding beside them, came out at 0.92 to 0.94 times the
+one-lane speed with threads and 0.95 to 1.0 times with processes. Processes are the default.
 
 Repeated frames: a frame whose qpos, drawn trail segments and clock text equal the previous
 frame's is drawn by exactly the same calls, so its pixels are the previous frame's; it is not
@@ -236,9 +237,9 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-PARALLEL = ("threads", "processes")
-"""How several lanes render: threads of this process, each with its own renderer and EGL context
-(MuJoCo's bindings release the GIL while they render), or worker processes."""
+PARALLEL = ("processes", "threads")
+"""How several lanes render: worker processes, or threads of this process, each lane with its own
+renderer and EGL context (MuJoCo's bindings release the GIL while they render)."""
 
 LOCAL_SHARE = False
 """With processes, whether the calling process renders one lane itself beside W - 1 workers. It
@@ -255,7 +256,7 @@ class FrameSource:
     manager; the lanes stop on exit."""
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1, *,
-                 parallel: str = "threads", local: bool = LOCAL_SHARE):
+                 parallel: str = "processes", local: bool = LOCAL_SHARE):
         if parallel not in PARALLEL:
             raise RenderError(f"parallel must be one of {', '.join(PARALLEL)}, got {parallel!r}")
         self.model, self.width, self.height = model, int(width), int(height)

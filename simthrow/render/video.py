@@ -354,7 +354,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
                  fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
                  slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5,
-                 workers: int | None = None, parallel: str = "threads", progress: bool = False, target=None,
+                 workers: int | None = None, parallel: str = "processes", progress: bool = False, target=None,
                  target_radius: float = TARGET_RING_RADIUS) -> RenderInfo:
     """Render a rollout to a video file and return what was written.
 
@@ -366,9 +366,9 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     video seconds per simulated second (1 = real time, 4 = four times slower); camera: a model
     camera's name, or None for the automatic free camera; tail: hold of the final state [s of video];
     workers: rendering processes, this one included (None: one per CPU; 1 renders in this process
-    without starting any other); parallel: how several workers render, "threads" (threads of this
-    process, each with its own renderer) or "processes" (this process and workers - 1 worker
-    processes); progress: a tqdm bar on stderr while the frames are rendered;
+    without starting any other); parallel: how several workers render, "processes" (worker
+    processes) or "threads" (threads of this process), each with its own renderer; progress: a
+    tqdm bar on stderr while the frames are rendered;
     target: (x, y) [m] of an aimed throw's target, drawn as a red ring of ``target_radius`` [m].
 
     With several workers the frames are rendered in parallel, each lane taking every workers-th
