@@ -293,10 +293,10 @@ def test_a_parallel_and_a_serial_video_decode_to_the_same_frames(rr, tmp_path):
     kw = dict(release_time=0.0, planned_landing=landing, simulated_landing=landing, fps=15, **SMALL)
     one = render_throw(rr, times, qpos, tmp_path / "one.mp4", workers=1, **kw)
     two = render_throw(rr, times, qpos, tmp_path / "two.mp4", workers=2, **kw)
-    procs = render_throw(rr, times, qpos, tmp_path / "procs.mp4", workers=2, parallel="processes", **kw)
+    threads = render_throw(rr, times, qpos, tmp_path / "threads.mp4", workers=2, parallel="threads", **kw)
     assert (one.workers, two.workers) == (1, 2)
     assert np.array_equal(read_video(one.path)[1], read_video(two.path)[1])
-    assert np.array_equal(read_video(one.path)[1], read_video(procs.path)[1])
+    assert np.array_equal(read_video(one.path)[1], read_video(threads.path)[1])
 
 
 def test_held_frames_are_repeats_with_the_pixels_of_a_fresh_render(throw_frames):
