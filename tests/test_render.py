@@ -349,6 +349,13 @@ def test_render_throw_rejects_a_bad_worker_count(rr, tmp_path, workers):
         render_throw(rr, times, qpos, tmp_path / "a.mp4", workers=workers, **SMALL)
 
 
+def test_render_throw_rejects_an_unknown_way_of_running_lanes(rr, tmp_path):
+    times, qpos, _ = parabola_rollout(rr)
+    with pytest.raises(RenderError, match="processes, threads"):
+        render_throw(rr, times, qpos, tmp_path / "a.mp4", workers=2, parallel="gpu", **SMALL)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_render_throw_shows_a_progress_bar_on_stderr_when_asked(rr, tmp_path, capsys):
     times, qpos, _ = parabola_rollout(rr)
     info = render_throw(rr, times[:300], qpos[:300], tmp_path / "a.mp4", fps=10, tail=0.0, workers=1,
