@@ -293,10 +293,10 @@ def test_a_parallel_and_a_serial_video_decode_to_the_same_frames(rr, tmp_path):
     kw = dict(release_time=0.0, planned_landing=landing, simulated_landing=landing, fps=15, **SMALL)
     one = render_throw(rr, times, qpos, tmp_path / "one.mp4", workers=1, **kw)
     two = render_throw(rr, times, qpos, tmp_path / "two.mp4", workers=2, **kw)
-    procs = render_throw(rr, times, qpos, tmp_path / "procs.mp4", workers=2, parallel="processes", **kw)
+    threads = render_throw(rr, times, qpos, tmp_path / "threads.mp4", workers=2, parallel="threads", **kw)
     assert (one.workers, two.workers) == (1, 2)
     assert np.array_equal(read_video(one.path)[1], read_video(two.path)[1])
-    assert np.array_equal(read_video(one.path)[1], read_video(procs.path)[1])
+    assert np.array_equal(read_video(one.path)[1], read_video(threads.path)[1])
 
 
 def test_held_frames_are_repeats_with_the_pixels_of_a_fresh_render(throw_frames):
@@ -347,6 +347,13 @@ def test_render_throw_rejects_a_bad_worker_count(rr, tmp_path, workers):
     times, qpos, _ = parabola_rollout(rr)
     with pytest.raises(RenderError, match="workers"):
         render_throw(rr, times, qpos, tmp_path / "a.mp4", workers=workers, **SMALL)
+
+
+def test_render_throw_rejects_an_unknown_way_of_running_lanes(rr, tmp_path):
+    times, qpos, _ = parabola_rollout(rr)
+    with pytest.raises(RenderError, match="processes, threads"):
+        render_throw(rr, times, qpos, tmp_path / "a.mp4", workers=2, parallel="gpu", **SMALL)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_render_throw_shows_a_progress_bar_on_stderr_when_asked(rr, tmp_path, capsys):
