@@ -299,3 +299,16 @@ def test_check_local_names():
     assert check_local("SLSQP") == "slsqp" and check_local("sqp") == "sqp"
     with pytest.raises(InputError, match="sqp, slsqp"):
         check_local("ipopt")
+
+
+@pytest.mark.parametrize("name", ["ur5e", "panda"])
+def test_the_rsop_optimum_bounds_the_ktop_optimum_for_the_real_arms(name):
+    """The KTOP adds constraints to the RSOP, so its optimum can never be farther; and every seed finds
+    the same RSOP optimum (12 uniform starts alone ended up to 0.2 m short on the UR5e)."""
+    from simthrow.model.arm import Arm
+
+    arm = Arm.builtin(name)
+    rsop = [optimize(arm, "rsop", seed=s).distance for s in range(5)]
+    ktop = optimize(arm, "ktop", seed=0).distance
+    assert max(rsop) - min(rsop) <= 1e-9 * max(rsop)
+    assert min(rsop) >= ktop - 1e-9

@@ -174,23 +174,29 @@ CENTRE_POWER = 3.0
 
 
 def room_edge_states(problem: ThrowProblem, rng: np.random.Generator, count: int) -> np.ndarray:
-    """KTOP release states (count, 2n) that move every joint as fast as its room allows.
+    """Release states (count, 2n) that move every joint as fast as it may.
 
     q = centre + half-range * sign(u) |u|^CENTRE_POWER with u uniform in [-1, 1] (most joints near
-    the middle of their range, where the room is largest), qdot = +-(the largest speed whose least
-    displacement fits on both sides of q) with random signs. KTOP optima look like this: at low
-    acceleration limits every joint that matters sits on its Eq. 16 constraint, and the best of the
-    nearly equal local optima (they differ in where the wrist and base joints sit in their ranges)
-    put the wide-range joints near the middle at nearly full speed. Uniform draws reach that basin
-    from one start in 15 to 100 on the 6R at 0.5 rad/s^2; these draws from one in 4 to 12.
+    the middle of their range, where the room is largest), qdot = +-(the largest speed allowed) with
+    random signs: for a KTOP the largest speed whose least displacement fits on both sides of q, for
+    an RSOP the speed limit itself. KTOP optima look like this: at low acceleration limits every joint
+    that matters sits on its Eq. 16 constraint, and the best of the nearly equal local optima (they
+    differ in where the wrist and base joints sit in their ranges) put the wide-range joints near the
+    middle at nearly full speed. Uniform draws reach that basin from one start in 15 to 100 on the 6R
+    at 0.5 rad/s^2; these draws from one in 4 to 12. RSOP optima run every joint that matters at full
+    speed: from 12 uniform starts alone the UR5e's RSOP ended at 4.1408 or 4.0469 m instead of
+    4.2374 m for some seeds, and the Panda's at 2.5068 or 2.5526 m instead of 2.5540 m.
     """
     lim = problem.limits
     centre = 0.5 * (lim.q_min + lim.q_max)
     half = 0.5 * (lim.q_max - lim.q_min)
     u = rng.uniform(-1.0, 1.0, size=(count, problem.n))
     q = np.clip(centre + half * np.sign(u) * np.abs(u) ** CENTRE_POWER, lim.q_min, lim.q_max)
-    room = np.minimum(q - lim.q_min, lim.q_max - q)
-    top = np.minimum(lim.velocity, max_speed_for_displacement(room, lim.accel, lim.jerk))
+    if problem.kind == "ktop":
+        room = np.minimum(q - lim.q_min, lim.q_max - q)
+        top = np.minimum(lim.velocity, max_speed_for_displacement(room, lim.accel, lim.jerk))
+    else:
+        top = np.broadcast_to(lim.velocity, q.shape)
     signs = rng.choice(np.array([-1.0, 1.0]), size=(count, problem.n))
     return np.concatenate([q, signs * top], axis=1)
 
@@ -201,8 +207,9 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
     """Seeded multi-start solve aimed at the global optimum (Eq. 12 objective).
 
     Draws ``population`` random states and runs a local solve from each of the ``starts`` best (plus
-    any ``extra_guesses``); a KTOP in vacuum also draws ``edge_population`` states of
-    :func:`room_edge_states` and solves from their ``edge_starts`` best. Returns the best feasible
+    any ``extra_guesses``); a KTOP in vacuum, and an RSOP in vacuum with the compiled solver, also
+    draw ``edge_population`` states of :func:`room_edge_states` and solve from their ``edge_starts``
+    best. Returns the best feasible
     result. The same seed gives the same answer. See docs/solvers.md for why the KTOP needs the
     second population (its first one alone misses the 6R's optimum at 0.5 rad/s^2 for some seeds).
     """
@@ -217,7 +224,10 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
         return [cands[i] for i in np.argsort(-values)[:count]]
 
     guesses = ranked(posed.random_states(rng, population), starts)
-    if posed.kind == "ktop" and edge_starts > 0 and not posed.in_air:
+    # The second population: every KTOP in vacuum; the RSOP with the compiled solver (SLSQP's RSOP
+    # keeps its 12 starts, so the documented study tables made with it stay bit for bit).
+    edges = posed.kind == "ktop" or local == "sqp"
+    if edges and edge_starts > 0 and not posed.in_air:
         guesses += ranked(room_edge_states(posed, rng, edge_population), edge_starts)
     guesses += [np.asarray(g, dtype=float) for g in extra_guesses]
     best = None
