@@ -197,3 +197,37 @@ def test_another_timestep_gives_a_user_arm_a_grip_of_four_of_those_steps(user_rr
         assert m.opt.timestep == timeconst / 4
         assert m.eq_solref[m.equality("grip").id, 0] == pytest.approx(timeconst)
     assert coarse.landing_error < 1e-3
+
+
+def test_velocity_option_gives_the_speed_limits_a_model_lacks(tmp_path, capsys):
+    """--velocity overrides either source of speed limits, and is enough where the model has none."""
+    path = tmp_path / "bare_rr.xml"
+    path.write_text(USER_RR)  # no velocity_limit numeric, no side file next to it
+    assert main(["rsop", "--model", str(path), "--site", "hand"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no joint velocity limits" in err[0] and "--velocity" in err[0]
+    mine = run_json(capsys, ["rsop", "--model", str(path), "--site", "hand", "--velocity", "3.141592653589793",
+                             "--json"])
+    ref = run_json(capsys, ["rsop", "--arm", "rr", "--json"])
+    assert mine["velocity"] == [math.pi, math.pi] and mine["distance"] == pytest.approx(ref["distance"], rel=1e-9)
+
+
+def test_an_acceleration_override_keeps_the_default_jerk_limit(capsys):
+    """validate --accel 5 on a model without its own limits keeps the 100 rad/s^3 jerk default (the
+    first version dropped it silently); --jerk none removes it; a model with its own acceleration
+    limits (the UR5e: none for jerk) keeps its own jerk limits."""
+    from simthrow.model.limits import DEFAULT_JERK, resolve_limits
+    from simthrow.model.limits import LimitOverrides
+
+    rr = Arm.builtin("rr")
+    assert resolve_limits(rr.limits, LimitOverrides(accel=5.0), purpose="trajectory").jerk.tolist() == [DEFAULT_JERK] * 2
+    assert resolve_limits(rr.limits, LimitOverrides(accel=5.0, jerk=False), purpose="trajectory").jerk is None
+    assert resolve_limits(rr.limits, LimitOverrides(accel=5.0), purpose="ktop").jerk is None  # ktop: no defaults
+    ur5e = Arm.builtin("ur5e")
+    assert resolve_limits(ur5e.limits, LimitOverrides(accel=5.0), purpose="trajectory").jerk is None
+    panda = Arm.builtin("panda")
+    np.testing.assert_array_equal(resolve_limits(panda.limits, LimitOverrides(accel=5.0), purpose="trajectory").jerk,
+                                  panda.limits.jerk)
+    obj = run_json(capsys, ["validate", "--arm", "rr", "--accel", "5", "--json"])
+    assert obj["planned"]["jerk"] == [DEFAULT_JERK] * 2 and obj["planned"]["accel"] == [5.0, 5.0]
+    assert obj["trajectory"]["margins"]["jerk"] is not None
