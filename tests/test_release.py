@@ -200,3 +200,24 @@ def test_validate_reports_the_release_and_the_compensation_removes_the_latency(c
         assert main(["validate", "--arm", "rr", "--release-jitter", "0.001", "--seed", "3", "--json", "--tolerance", "1e4"]) == 0
         runs.append(json.loads(capsys.readouterr().out)["release"]["actual_release_time"])
     assert runs[0] == runs[1] != comp["trajectory"]["release_time"]
+
+
+def test_validate_reports_the_landing_error_with_and_without_compensation():
+    """With a latency, one validation gives both figures: compensation brings the landing back to the
+    ideal release's (to rounding of the split step), without it the 6R's farthest throw misses by
+    metres (about 50 mm per ms of release-time error, spec section 8)."""
+    from simthrow.model.arm import Arm
+    from simthrow.pipeline import ThrowConfig, run
+    from simthrow.simulate.release import ReleaseTiming
+
+    arm = Arm.builtin("6r")
+    ideal = run(arm, ThrowConfig())
+    for compensate in (False, True):
+        rep = run(arm, ThrowConfig(release=ReleaseTiming(latency=0.068, compensate=compensate)))
+        errs = rep.release_landing_errors
+        assert errs[compensate] == rep.landing_error
+        assert abs(errs[True] - ideal.landing_error) < 1e-6
+        assert errs[False] > 1.0
+        out = rep.to_dict()["release"]
+        assert out["landing_error_compensated"] == errs[True] and out["landing_error_uncompensated"] == errs[False]
+    assert run(arm, ThrowConfig()).release_landing_errors is None

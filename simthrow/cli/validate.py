@@ -110,6 +110,10 @@ def _robot_lines(report: ValidationReport) -> list:
         lines.append(f"  release             command at {e.command_time:.4f} s, let go at {e.actual_release_time:.4f} s "
                      f"({(e.actual_release_time - e.planned_release_time) * 1e3:+.2f} ms; latency {e.latency * 1e3:g} ms"
                      f"{', compensated' if e.compensated else ''}, jitter {e.jitter * 1e3:g} ms)")
+    errs = report.release_landing_errors
+    if errs is not None:
+        lines.append(f"  with latency        landing error {errs[True] * 1e3:.4f} mm with compensation, "
+                     f"{errs[False] * 1e3:.1f} mm without (same jitter draw)")
     c = report.controller or {}
     if c.get("name") == "position":
         t = c["tracking"]

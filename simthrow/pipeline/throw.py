@@ -32,6 +32,7 @@ model (:func:`simthrow.flight.drag.mujoco_fluid`), the arm's links kept out of t
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -175,6 +176,8 @@ class ValidationReport:
     limits when the throw was made torque-feasible, else None; verdict: what was compared and whether
     it held (``passed``); tolerance [m]: the landing-error bound; video: what was rendered, or None;
     release: when the gripper was commanded and let go (:class:`simthrow.simulate.release.ReleaseEvent`);
+    release_landing_errors: with a gripper latency, the landing error [m] with compensation (key True)
+    and without (False), the same jitter draw in both (one extra rollout), else None;
     controller: the controller's settings and how closely it tracked (``tracking``); notes: what
     simthrow changed on the model to run it (e.g. motors swapped in for position servos).
     """
@@ -196,6 +199,7 @@ class ValidationReport:
     torque_scale: float | None = None
     video: RenderInfo | None = None
     release: ReleaseEvent | None = None
+    release_landing_errors: dict | None = None
     controller: dict | None = None
     notes: tuple = ()
     flight: FlightModel | None = None
@@ -235,6 +239,9 @@ class ValidationReport:
         }
         if self.release is not None:
             out["release"] = self.release.to_dict()
+            if self.release_landing_errors is not None:  # with a latency: both choices, same jitter draw
+                out["release"]["landing_error_compensated"] = self.release_landing_errors[True]
+                out["release"]["landing_error_uncompensated"] = self.release_landing_errors[False]
         if self.controller is not None:
             out["controller"] = self.controller
         if self.notes:
@@ -445,6 +452,16 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     timings["simulate"] = time.perf_counter() - t0
 
     planned_landing = np.array(solution.landing, dtype=float)
+    alternative = None
+    if config.release.latency > 0.0 and control is None:
+        # The same throw with the other choice of compensation and the same jitter draw: the landing
+        # error with and without sending the command early, side by side (one more rollout).
+        other = dataclasses.replace(config.release, compensate=not config.release.compensate)
+        other_event = other.event(planned.trajectory.release_time, event.error)
+        other_rollout = simulate(arm, planned.trajectory, release_time=other_event.actual_release_time,
+                                 **{k: v for k, v in kwargs.items() if k != "release_time"})
+        other_error = float(np.linalg.norm(other_rollout.landing_point - planned_landing))
+        alternative = (other.compensate, other_error)
     ball_spin, hand_spin = release_spins(arm, rollout)
     decomposition = decompose(planned_landing, rollout, solution.q, solution.qdot, config.flight,
                               ball_spin=ball_spin, site_spin=hand_spin)
@@ -465,6 +482,9 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
             controller["learning"] = {"landing_errors": list(learned.misses),
                                       "release_q_errors": list(learned.release_errors)}
     verdict = verdict_of(landing_error, planned.margins, torques, config)
+    release_errors = None
+    if alternative is not None:
+        release_errors = {alternative[0]: alternative[1], config.release.compensate: landing_error}
     video = None
     if config.video is not None:
         v = config.video
@@ -482,7 +502,8 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
         torque_scale=planned.torque_scale, video=video, flight=config.flight,
         vacuum_distance=float(ballistics.distance(np.array(solution.release_position),
                                                   np.array(solution.release_velocity))),
-        release_angular_velocity=ball_spin, release=event, controller=jsonable(controller), notes=tuple(notes))
+        release_angular_velocity=ball_spin, release=event, controller=jsonable(controller), notes=tuple(notes),
+        release_landing_errors=release_errors)
 
 
 def validate(arm: Arm, accel=None, jerk=None, *, seed: int = 0, velocity=None,
