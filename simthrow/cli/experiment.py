@@ -67,6 +67,30 @@ def run_settings(args) -> dict:
     return dict(jobs=args.jobs, backend=args.backend, scheduler=args.scheduler, progress=progress)
 
 
+def add_average_guess_option(parser: argparse.ArgumentParser) -> None:
+    """--average-guess own|eq11: which mean the table shows as Average guess."""
+    parser.add_argument("--average-guess", choices=("own", "eq11"), default=None,
+                        help="Average guess column: own (each procedure's own objective at its guesses, Eq. 12 "
+                        "with negative apex heights where it uses Eq. 12; the default on the study arms) or "
+                        "eq11 (the mean Eq. 11 distance of the guesses; the default otherwise). The JSON "
+                        "holds both")
+
+
+def study_arm(args) -> bool:
+    """Whether the experiment runs on one of the study's arms (--arm rr, rrr or 6r)."""
+    from simthrow.model.arm import BUILTIN_ARMS
+
+    return not args.model and args.arm in BUILTIN_ARMS
+
+
+def study_default(args, name: str, study: str, model: str) -> str:
+    """The option ``name`` as given, else its study-conditions value on a study arm, else the model's."""
+    value = getattr(args, name)
+    if value is not None:
+        return value
+    return study if study_arm(args) else model
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("experiment", help="re-run the study's experiments: RSOP table, KTOP sweep, ...",
                        description="Re-run the study's numerical experiments on an arm, in parallel. "
@@ -82,9 +106,10 @@ def add_parser(sub) -> None:
                    help="trials per procedure (default 1000, as in the study)")
     r.add_argument("--procedures", type=procedure_list, metavar="LIST", default=list(PROCEDURES),
                    help="comma-separated procedures (default opt1,...,opt11)")
-    r.add_argument("--bounds", choices=("model", "study"), default="model",
-                   help="joint ranges: the model's (default) or +-360 deg on every joint (the study's "
-                   "RSOP table, if its Table 5 ranges were for the KTOP only)")
+    r.add_argument("--bounds", choices=("study", "model"), default=None,
+                   help="joint ranges: study (+-360 deg on every joint, the study's RSOP table; the default "
+                   "on the study arms rr, rrr, 6r) or model (the model's ranges; the default otherwise)")
+    add_average_guess_option(r)
     add_local_option(r)
     add_run_options(r)
     r.set_defaults(run=run_rsop)
@@ -100,6 +125,11 @@ def add_parser(sub) -> None:
     k.add_argument("--jerk", type=positive_number, metavar="J", help="jerk limit [rad/s^3] (default none)")
     k.add_argument("--procedure", type=procedure_name, metavar="OPT", default="opt9",
                    help="procedure of the trials (default opt9: best of 100 random guesses)")
+    k.add_argument("--guesses", choices=("uniform", "feasible"), default=None,
+                   help="random guesses: uniform within the position and velocity bounds, Eq. 16 met or not "
+                   "(the study's; the default on the study arms rr, rrr, 6r) or feasible (only states that "
+                   "meet Eq. 16; the default otherwise)")
+    add_average_guess_option(k)
     add_local_option(k)
     add_run_options(k)
     k.set_defaults(run=run_ktop)
@@ -165,7 +195,8 @@ def run_rsop(args) -> int:
     kw = run_settings(args)
     arm, prob = _arm_problem(args)
     table = rsop_table(prob, trials=args.trials, procedures=args.procedures, seed=args.seed, name=arm.name,
-                       local=args.local, bounds=args.bounds, **kw)
+                       local=args.local, bounds=study_default(args, "bounds", "study", "model"),
+                       average_guess=study_default(args, "average_guess", "own", "eq11"), **kw)
     written = report.write_rsop_table(args.out, table) if args.out else []
     return _emit(args, table, report.rsop_table_rows(table).markdown(), written)
 
@@ -178,7 +209,8 @@ def run_ktop(args) -> int:
     arm = arm_from_args(args)
     sweep = ktop_sweep(arm, accels=args.accels or STUDY_ACCELS, jerk=args.jerk, trials=args.trials,
                        procedure=args.procedure, velocity=args.velocity, seed=args.seed,
-                       local=args.local, **kw)
+                       local=args.local, guesses=study_default(args, "guesses", "uniform", "feasible"),
+                       average_guess=study_default(args, "average_guess", "own", "eq11"), **kw)
     written = report.write_ktop_sweeps(args.out, [sweep]) if args.out else []
     return _emit(args, sweep, report.ktop_sweep_rows(sweep).markdown(), written)
 

@@ -1,10 +1,15 @@
 """The study's KTOP sweep (spec section 4): the recast trajectory problem (Eq. 16) under one
 acceleration limit on every joint, for each limit of a list, optionally with a jerk limit.
 
-Per limit: ``trials`` trials of a procedure (default Opt9, best of 100 random feasible guesses),
-measured like the RSOP table, and one local KTOP solve started from the RSOP optimum ("RSOP guess").
+Per limit: ``trials`` trials of a procedure (default Opt9, best of 100 random guesses), measured
+like the RSOP table, and one local KTOP solve started from the RSOP optimum ("RSOP guess").
 Trial ``t`` at the ``i``-th limit of procedure ``optK`` draws from
 ``default_rng([seed, 1000 (i + 1) + K, t])``.
+
+guesses: "uniform" (the study's conditions, spec sections 3-4: random guesses uniform within the
+position and velocity bounds, Eq. 16 met or not) or "feasible" (only guesses meeting Eq. 16, the
+draw of :meth:`ThrowProblem.random_states`); see :mod:`simthrow.experiments.trials`. Both draws use
+the same random numbers, so the two sweeps of one seed differ only in the guesses' speeds.
 """
 
 from __future__ import annotations
@@ -19,7 +24,8 @@ from simthrow.optimize.solve import problem_for
 from simthrow.io import jsonable
 from simthrow.optimize.solvers import DEFAULT_LOCAL, check_local, check_procedure, solve, solve_local
 from simthrow.parallel import batch_size, batches, default_jobs, run_tasks
-from simthrow.experiments.trials import FEASIBLE_TOL, BatchMeasures, measure, procedure_number, run_batch
+from simthrow.experiments.trials import (FEASIBLE_TOL, BatchMeasures, check_average_guess, check_guesses, measure,
+                                        procedure_number, run_batch)
 
 STUDY_ACCELS = (10.0, 5.0, 2.5, 1.5, 1.0, 0.75, 0.5)
 """Acceleration limits [rad/s^2] of the study's sweep, the same on every joint."""
@@ -53,7 +59,9 @@ class SweepRow:
 
 @dataclass(frozen=True)
 class KtopSweep:
-    """The KTOP sweep of one arm. jerk [rad/s^3] or None; rsop_optimum [m]: the RSOP distance."""
+    """The KTOP sweep of one arm. jerk [rad/s^3] or None; rsop_optimum [m]: the RSOP distance;
+    guesses: "uniform" or "feasible" (module docstring); average_guess_kind: which mean the table
+    shows as Average guess, "own" (average_guess_objective) or "eq11" (average_guess)."""
 
     arm: str
     trials: int
@@ -66,9 +74,12 @@ class KtopSweep:
     wall_time_s: float
     rows: tuple
     local: str = DEFAULT_LOCAL
+    guesses: str = "feasible"
+    average_guess_kind: str = "eq11"
 
     def to_dict(self) -> dict:
-        return {"experiment": "ktop_sweep", "local": self.local, "arm": self.arm, "trials": self.trials, "seed": self.seed,
+        return {"experiment": "ktop_sweep", "local": self.local, "guesses": self.guesses,
+                "average_guess_kind": self.average_guess_kind, "arm": self.arm, "trials": self.trials, "seed": self.seed,
                 "procedure": self.procedure, "jerk": self.jerk, "rsop_optimum": self.rsop_optimum,
                 "jobs": self.jobs, "backend": self.backend, "wall_time_s": self.wall_time_s,
                 "time_statistic": "mean over trials, per optimisation, guess generation included",
@@ -78,11 +89,13 @@ class KtopSweep:
 def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, trials: int = 1000,
                procedure: str = "opt9", velocity=None, seed: int = 0, jobs: int | None = None,
                backend: str = "loky", scheduler: str | None = None, progress: bool = False,
-               local: str = DEFAULT_LOCAL) -> KtopSweep:
+               local: str = DEFAULT_LOCAL, guesses: str = "feasible",
+               average_guess: str = "eq11") -> KtopSweep:
     """Run the sweep on an arm, one row per acceleration limit [rad/s^2] (the same on every joint).
 
     jerk [rad/s^3]: optional jerk limit; velocity [rad/s]: speed limit override (default the model's).
-    local: the local solver of every solve ("sqp" or "slsqp").
+    local: the local solver of every solve ("sqp" or "slsqp"); guesses: "uniform" or "feasible";
+    average_guess: the Average guess the table shows, "own" or "eq11" (both are in every row).
     """
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
@@ -91,6 +104,8 @@ def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, tria
         raise ValueError("give at least one acceleration limit")
     procedure = check_procedure(procedure)
     local = check_local(local)
+    guesses = check_guesses(guesses)
+    average_guess = check_average_guess(average_guess)
     jobs = jobs or default_jobs()
     rsop = problem_for(arm, "rsop", velocity=velocity)
     x_rsop = solve(rsop, seed=seed, local=local).x
@@ -98,7 +113,7 @@ def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, tria
     problems = [problem_for(arm, "ktop", accel=a, jerk=jerk, velocity=velocity) for a in accels]
     size = batch_size(trials * len(accels), jobs)
     k = procedure_number(procedure)
-    tasks = [(prob, procedure, seed, 1000 * (i + 1) + k, chunk, local)
+    tasks = [(prob, procedure, seed, 1000 * (i + 1) + k, chunk, local, guesses)
              for i, prob in enumerate(problems) for chunk in batches(range(trials), size)]
     t0 = time.perf_counter()
     label = f"KTOP {arm.name}" + (f" (jerk {jerk:g})" if jerk else "")
@@ -114,7 +129,8 @@ def ktop_sweep(arm: Arm, *, accels=STUDY_ACCELS, jerk: float | None = None, tria
                              **{f: getattr(m, f) for f in BatchMeasures.__dataclass_fields__}))
     return KtopSweep(arm=arm.name, trials=trials, seed=seed, procedure=procedure,
                      jerk=None if jerk is None else float(jerk), rsop_optimum=rsop_best, jobs=jobs,
-                     backend=backend, wall_time_s=wall, rows=tuple(rows), local=local)
+                     backend=backend, wall_time_s=wall, rows=tuple(rows), local=local, guesses=guesses,
+                     average_guess_kind=average_guess)
 
 
 def _from_rsop_optimum(problem, x_rsop, local: str = DEFAULT_LOCAL) -> tuple:

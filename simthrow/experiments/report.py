@@ -82,8 +82,14 @@ class Table:
         return "\n".join(lines) + "\n"
 
 
+def _guess(table, row) -> float:
+    from simthrow.experiments.trials import shown_average_guess
+
+    return shown_average_guess(row, getattr(table, "average_guess_kind", "eq11"))
+
+
 def rsop_table_rows(table) -> Table:
-    rows = tuple((r.procedure.capitalize(), r.best, r.average, r.average_guess, r.success_pct, r.time_ms)
+    rows = tuple((r.procedure.capitalize(), r.best, r.average, _guess(table, r), r.success_pct, r.time_ms)
                  for r in table.rows)
     return Table(keys=("procedure", "best", "average", "average_guess", "success_pct", "time_ms"),
                  headers=("Procedure", "Best (m)", "Average (m)", "Average guess (m)", "Success (%)",
@@ -92,7 +98,7 @@ def rsop_table_rows(table) -> Table:
 
 
 def ktop_sweep_rows(sweep) -> Table:
-    rows = tuple((r.accel, r.best, r.average, r.average_guess, r.rsop_guess, r.success_pct, r.time_ms)
+    rows = tuple((r.accel, r.best, r.average, _guess(sweep, r), r.rsop_guess, r.success_pct, r.time_ms)
                  for r in sweep.rows)
     return Table(keys=("accel", "best", "average", "average_guess", "rsop_guess", "success_pct", "time_ms"),
                  headers=("Accel (rad/s^2)", "Best (m)", "Average (m)", "Average guess (m)",
@@ -168,7 +174,7 @@ def rsop_plot(table) -> bytes:
     names = [r.procedure.capitalize() for r in table.rows]
     x = np.arange(len(names))
     w = 0.38
-    ax.bar(x - w / 2, [r.average_guess for r in table.rows], w, label="average guess", color="0.7")
+    ax.bar(x - w / 2, [_guess(table, r) for r in table.rows], w, label="average guess", color="0.7")
     ax.bar(x + w / 2, [r.average for r in table.rows], w, label="average after SQP", color="tab:blue")
     ax.axhline(max(r.best for r in table.rows), color="k", lw=0.8, ls="--", label="best")
     ax.set_xticks(x, names, rotation=45)
@@ -326,20 +332,21 @@ def write_record(out_dir: Path, stem: str, record, table: Table | None = None, p
     return written
 
 
-def write_rsop_table(out_dir, table) -> list:
-    return write_record(out_dir, f"rsop_{table.arm}", table, rsop_table_rows(table), rsop_plot(table))
+def write_rsop_table(out_dir, table, suffix: str = "") -> list:
+    """``rsop_ARM{suffix}.*`` (suffix e.g. "_model" for the table under the model's bounds)."""
+    return write_record(out_dir, f"rsop_{table.arm}{suffix}", table, rsop_table_rows(table), rsop_plot(table))
 
 
-def write_ktop_sweeps(out_dir, sweeps) -> list:
-    """Each sweep's JSON/CSV/markdown, and one plot per arm with all its sweeps."""
+def write_ktop_sweeps(out_dir, sweeps, suffix: str = "") -> list:
+    """Each sweep's JSON/CSV/markdown, and one plot per arm with all its sweeps (``ktop_ARM{suffix}.png``)."""
     written = []
     for s in sweeps:
-        written += write_record(out_dir, _sweep_stem(s), s, ktop_sweep_rows(s))
+        written += write_record(out_dir, _sweep_stem(s) + suffix, s, ktop_sweep_rows(s))
     by_arm = {}
     for s in sweeps:
         by_arm.setdefault(s.arm, []).append(s)
     for arm, group in by_arm.items():
-        path = Path(out_dir) / f"ktop_{arm}.png"
+        path = Path(out_dir) / f"ktop_{arm}{suffix}.png"
         atomic_write(path, ktop_plot(group))
         written.append(path)
     return written
@@ -347,6 +354,11 @@ def write_ktop_sweeps(out_dir, sweeps) -> list:
 
 def _sweep_stem(sweep) -> str:
     return f"ktop_{sweep.arm}" + ("" if sweep.jerk is None else f"_jerk{sweep.jerk:g}")
+
+
+MODEL_SUFFIX = {"rsop": "_model", "ktop": "_feasible"}
+"""File name suffixes of the results under the model's conditions (the model's bounds, feasible KTOP
+guesses, Eq. 11 Average guess) next to the study's conditions, which keep the plain names."""
 
 
 def write_rr_design(out_dir, design) -> list:
@@ -375,12 +387,28 @@ def write_comparisons(out_dir, comparisons) -> list:
 
 # --- the results page --------------------------------------------------------------------------------
 
+_GUESS_TEXT = {"own": "the procedure's own objective", "eq11": "the Eq. 11 distance"}
+
+RSOP_CONDITIONS = [
+    "Each arm has two tables from the same random numbers. *Study's conditions* (the default of "
+    "`simthrow experiment rsop` on the study arms): +-360 deg on every joint (`--bounds study`), and "
+    "Average guess the mean at the guesses of each procedure's own objective (`--average-guess own`: "
+    "Eq. 12, negative apex heights included, where the procedure uses Eq. 12). *Model's conditions*: "
+    "the model's joint ranges (`--bounds model`: +-150 deg on the pitch joints) and Average guess the "
+    "mean Eq. 11 distance of the guesses (`--average-guess eq11`). See docs/experiments.md for what "
+    "each choice does.", ""]
+
+
+def _rsop_conditions(table) -> str:
+    bounds = "+-360 deg on every joint" if table.bounds == "study" else "the model's joint ranges"
+    return f"{bounds}, Average guess {_GUESS_TEXT[getattr(table, 'average_guess_kind', 'eq11')]}"
+
 REGENERATE = "simthrow experiment all --local {local} --out docs/results --page docs/results.md"
 """The documented command that regenerates the results page and its assets (with its local solver)."""
 
 
 def results_page(out_dir: Path, page: Path, *, rsop=(), sweeps=(), rr=None, sixr=None, pendulum=None,
-                 comparisons=(), settings: dict | None = None) -> str:
+                 comparisons=(), settings: dict | None = None, rsop_model=(), sweeps_model=()) -> str:
     """Markdown of the results page, linking the assets in ``out_dir`` relative to ``page``."""
     rel = Path(os.path.relpath(Path(out_dir).resolve(), Path(page).resolve().parent))
 
@@ -401,6 +429,8 @@ def results_page(out_dir: Path, page: Path, *, rsop=(), sweeps=(), rr=None, sixr
              f"[`{rel.as_posix()}/`]({rel.as_posix()}/).", ""]
     if rsop:
         lines += ["## RSOP: procedures Opt1..Opt11 (spec section 3)", ""]
+        if rsop_model:
+            lines += RSOP_CONDITIONS
         total_opt = sum(t.trials * len(t.rows) for t in rsop)
         total_wall = sum(t.wall_time_s for t in rsop)
         opt9 = [f"{t.arm.upper()} {t.row('opt9').time_ms:.2f} ms" for t in rsop
@@ -408,21 +438,36 @@ def results_page(out_dir: Path, page: Path, *, rsop=(), sweeps=(), rr=None, sixr
         lines += [f"{total_opt} optimisations in {total_wall:.1f} s of wall time ({rsop[0].jobs} workers)."
                   + (f" Opt9 per optimisation: {', '.join(opt9)} (the study's MATLAB run: about 27 / 43 / "
                      "137 ms for the RR / RRR / 6R)." if opt9 else ""), ""]
+        model = {t.arm: t for t in rsop_model}
         for t in rsop:
-            lines += [f"### {t.arm.upper()} arm", "", rsop_table_rows(t).markdown(),
-                      f"![RSOP {t.arm}]({link(f'rsop_{t.arm}.png')})", ""]
+            lines += [f"### {t.arm.upper()} arm", ""]
+            m = model.get(t.arm)
+            if m is not None:
+                lines += [f"Study's conditions ({_rsop_conditions(t)}):", ""]
+            lines += [rsop_table_rows(t).markdown()]
+            if m is not None:
+                lines += [f"Model's conditions ({_rsop_conditions(m)}; files `rsop_{t.arm}_model.*`):", "",
+                          rsop_table_rows(m).markdown()]
+            lines += [f"![RSOP {t.arm}]({link(f'rsop_{t.arm}.png')})", ""]
     if sweeps:
         lines += ["## KTOP: acceleration sweep (spec section 4)", "",
-                  "Guesses are Opt9's (best of 100 random states that satisfy the Eq. 16 constraints). "
-                  "*RSOP guess* is one local KTOP solve started from the RSOP optimum. Trials ending "
-                  "outside the limits count as distance 0.", ""]
+                  "Guesses are Opt9's (best of 100 random states): *uniform* within the position and velocity "
+                  "bounds, Eq. 16 met or not (the study's conditions, the default on the study arms), or "
+                  "*feasible*: only states that meet Eq. 16 (the model's conditions, `--guesses feasible`). "
+                  "*RSOP guess* is one local KTOP solve started from the RSOP optimum (the same under both). "
+                  "Trials ending outside the limits count as distance 0.", ""]
         by_arm = {}
         for sw in sweeps:
             by_arm.setdefault(sw.arm, []).append(sw)
+        model = {}
+        for sw in sweeps_model:
+            model.setdefault(sw.arm, []).append(sw)
         for arm, group in by_arm.items():
             lines += [f"### {arm.upper()} arm (RSOP optimum {group[0].rsop_optimum:.4f} m)", ""]
-            for sw in group:
+            for sw in group + model.get(arm, []):
                 title = "acceleration limit only" if sw.jerk is None else f"with jerk limit {sw.jerk:g} rad/s^3"
+                if sweeps_model:
+                    title += f", {sw.guesses} guesses, Average guess {_GUESS_TEXT[sw.average_guess_kind]}"
                 lines += [f"{title}:", "", ktop_sweep_rows(sw).markdown()]
             lines += [f"![KTOP {arm}]({link(f'ktop_{arm}.png')})", ""]
     if rr is not None:

@@ -18,7 +18,7 @@ from simthrow.optimize.problems import ThrowProblem
 from simthrow.io import jsonable
 from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_procedure, check_local
 from simthrow.parallel import batch_size, batches, default_jobs, run_tasks
-from simthrow.experiments.trials import BatchMeasures, measure, procedure_number, run_batch
+from simthrow.experiments.trials import BatchMeasures, check_average_guess, measure, procedure_number, run_batch
 
 STUDY_TRIALS = 1000
 """Trials per procedure in the study."""
@@ -62,7 +62,9 @@ class ProcedureRow:
 
 @dataclass(frozen=True)
 class RsopTable:
-    """The RSOP table of one arm. wall_time_s: elapsed time of the whole table [s] with ``jobs`` workers."""
+    """The RSOP table of one arm. wall_time_s: elapsed time of the whole table [s] with ``jobs`` workers;
+    bounds: "model" or "study"; average_guess_kind: the mean the table shows as Average guess, "own"
+    (average_guess_objective) or "eq11" (average_guess); every row holds both."""
 
     arm: str
     trials: int
@@ -73,6 +75,7 @@ class RsopTable:
     rows: tuple
     local: str = DEFAULT_LOCAL
     bounds: str = "model"
+    average_guess_kind: str = "eq11"
 
     def row(self, procedure: str) -> ProcedureRow:
         key = check_procedure(procedure)
@@ -84,7 +87,7 @@ class RsopTable:
     def to_dict(self) -> dict:
         return {"experiment": "rsop_table", "arm": self.arm, "trials": self.trials, "seed": self.seed,
                 "jobs": self.jobs, "backend": self.backend, "wall_time_s": self.wall_time_s,
-                "local": self.local, "bounds": self.bounds,
+                "local": self.local, "bounds": self.bounds, "average_guess_kind": self.average_guess_kind,
                 "time_statistic": "mean over trials, per optimisation, guess generation included",
                 "rows": [jsonable(r) for r in self.rows]}
 
@@ -92,13 +95,14 @@ class RsopTable:
 def rsop_table(arm: Arm | ThrowProblem, *, trials: int = STUDY_TRIALS, procedures=None, seed: int = 0,
                jobs: int | None = None, backend: str = "loky", scheduler: str | None = None,
                progress: bool = False, name: str | None = None, local: str = DEFAULT_LOCAL,
-               bounds: str = "model") -> RsopTable:
+               bounds: str = "model", average_guess: str = "eq11") -> RsopTable:
     """Run ``trials`` trials of each procedure (default all of Opt1..Opt11) on an arm's RSOP.
 
     arm: an :class:`Arm` (its RSOP with the model's limits) or a ready RSOP :class:`ThrowProblem`.
     jobs: worker processes (default: all CPUs). progress: tqdm bar on stderr. local: the local
     solver, "sqp" (compiled) or "slsqp" (scipy's, which the documented tables were first made with).
     bounds: "model" (the problem's joint ranges) or "study" (+-360 deg on every joint).
+    average_guess: the Average guess the table shows, "own" or "eq11" (both are in every row).
     """
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
@@ -108,6 +112,7 @@ def rsop_table(arm: Arm | ThrowProblem, *, trials: int = STUDY_TRIALS, procedure
         raise ValueError(f"bounds must be one of {', '.join(BOUNDS)}, got {bounds!r}")
     if bounds == "study":
         problem = study_bounds(problem)
+    average_guess = check_average_guess(average_guess)
     procs = [check_procedure(p) for p in (procedures or PROCEDURES)]
     local = check_local(local)
     jobs = jobs or default_jobs()
@@ -123,4 +128,4 @@ def rsop_table(arm: Arm | ThrowProblem, *, trials: int = STUDY_TRIALS, procedure
         parts = [o for t, o in zip(tasks, outcomes) if t[1] == p]
         rows.append(ProcedureRow.from_measures(p, measure(np.concatenate(parts))))
     return RsopTable(arm=name, trials=trials, seed=seed, jobs=jobs, backend=backend, wall_time_s=wall,
-                     rows=tuple(rows), local=local, bounds=bounds)
+                     rows=tuple(rows), local=local, bounds=bounds, average_guess_kind=average_guess)

@@ -26,21 +26,31 @@ def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int 
             backend: str = "loky", scheduler: str | None = None, progress: bool = False,
             arms=tuple(BUILTIN_ARMS), design_points: int = 41, design_step: float = 0.025,
             local: str = "sqp") -> dict:
-    """Run the RSOP tables, KTOP sweeps (without and with jerk), both design studies, the pendulum
+    """Run the RSOP tables and KTOP sweeps (without and with jerk), each under the study's conditions
+    (+-360 deg RSOP bounds, uniform KTOP guesses, Average guess the procedure's own objective; the
+    plain file names) and the model's (the model's bounds, feasible guesses, Eq. 11 Average guess;
+    names with the suffixes of :data:`report.MODEL_SUFFIX`), both design studies, the pendulum
     and the global comparison; write every output into ``out_dir`` and, if given, the results page.
     Returns the records by experiment. local: the local solver of the procedure trials, the KTOP
     sweeps and the comparison ("sqp" or "slsqp"; the design studies use the default solve)."""
     out_dir = report.prepare_out_dir(out_dir)
     kw = dict(seed=seed, jobs=jobs, backend=backend, scheduler=scheduler, progress=progress)
     built = [Arm.builtin(a) for a in arms]
-    tables = [rsop_table(a, trials=trials, local=local, **kw) for a in built]
-    for t in tables:
+    tables = [rsop_table(a, trials=trials, local=local, bounds="study", average_guess="own", **kw) for a in built]
+    tables_model = [rsop_table(a, trials=trials, local=local, bounds="model", average_guess="eq11", **kw)
+                    for a in built]
+    for t, m in zip(tables, tables_model):
         report.write_rsop_table(out_dir, t)
-    sweeps = []
+        report.write_rsop_table(out_dir, m, report.MODEL_SUFFIX["rsop"])
+    sweeps, sweeps_model = [], []
     for a in built:
         for j in (None, jerk):
-            sweeps.append(ktop_sweep(a, accels=STUDY_ACCELS, jerk=j, trials=trials, local=local, **kw))
+            sweeps.append(ktop_sweep(a, accels=STUDY_ACCELS, jerk=j, trials=trials, local=local,
+                                     guesses="uniform", average_guess="own", **kw))
+            sweeps_model.append(ktop_sweep(a, accels=STUDY_ACCELS, jerk=j, trials=trials, local=local,
+                                           guesses="feasible", average_guess="eq11", **kw))
     report.write_ktop_sweeps(out_dir, sweeps)
+    report.write_ktop_sweeps(out_dir, sweeps_model, report.MODEL_SUFFIX["ktop"])
     rr = rr_design(points=design_points, **kw)
     report.write_rr_design(out_dir, rr)
     sixr = sixr_design(step=design_step, **kw)
@@ -49,7 +59,8 @@ def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int 
     report.write_pendulum(out_dir, pend)
     comparisons = [compare_global(a, repeats=repeats, local=local, **kw) for a in built]
     report.write_comparisons(out_dir, comparisons)
-    records = {"rsop": tables, "ktop": sweeps, "design_rr": rr, "design_6r": sixr, "pendulum": pend,
+    records = {"rsop": tables, "rsop_model": tables_model, "ktop": sweeps, "ktop_model": sweeps_model,
+               "design_rr": rr, "design_6r": sixr, "pendulum": pend,
                "global": comparisons}
     if page is not None:
         page = Path(page)
@@ -57,5 +68,6 @@ def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int 
         settings = {"trials": trials, "seed": seed, "jobs": tables[0].jobs if tables else jobs,
                     "backend": backend, "local": local}
         atomic_write(page, report.results_page(out_dir, page, rsop=tables, sweeps=sweeps, rr=rr, sixr=sixr,
-                                               pendulum=pend, comparisons=comparisons, settings=settings))
+                                               pendulum=pend, comparisons=comparisons, settings=settings,
+                                               rsop_model=tables_model, sweeps_model=sweeps_model))
     return records

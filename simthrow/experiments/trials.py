@@ -9,7 +9,17 @@ generator (see :func:`simthrow.parallel.trial_rng`). Its outcome is measured as 
 - time: wall time [s] of the guess generation plus the local solve, measured in the worker;
 - feasible: the final state satisfies every bound and constraint (within 1e-6);
 - guess objective: the value at the guess of the procedure's own objective (Eq. 11 or Eq. 12, so
-  negative apex heights count for Eq. 12), one reading of the study's "Average guess".
+  negative apex heights count for Eq. 12), the study's "Average guess" (the default reading on the
+  study arms, see docs/experiments.md; the mean guess distance is the other one).
+
+Guesses (``guesses``) of a KTOP: "feasible" draws q uniform within its bounds and qdot uniform within
+the speeds that leave room for the least displacement (:meth:`ThrowProblem.random_states`: every
+guess meets Eq. 16); "uniform" draws the whole state uniform within the position and velocity
+bounds, Eq. 16 met or not, as the spec defines "random" (section 3) for both problems. Both consume
+the same random numbers (n positions, then n speed fractions u in [-1, 1], qdot = u times the
+allowed speed), so the two draws of one trial share their positions and the signs of their speeds.
+The uniform draw is the problem's RSOP twin's draw (the same bounds, no Eq. 16); the local solve is
+still the KTOP's. For an RSOP both are the same draw.
 """
 
 from __future__ import annotations
@@ -20,7 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from simthrow.optimize.problems import ThrowProblem
-from simthrow.optimize.solvers import warm_up, DEFAULT_LOCAL, PROCEDURES, check_procedure, run_procedure
+from simthrow.optimize.problems import ProblemKind
+from simthrow.optimize.solvers import (warm_up, DEFAULT_LOCAL, PROCEDURES, LocalResult, check_local, check_procedure,
+                                       initial_guess, procedure_problem, run_procedure, solve_local)
 from simthrow.parallel import trial_rng
 
 SUCCESS_TOLERANCE = 0.05
@@ -33,17 +45,65 @@ OUTCOME_FIELDS = ("distance", "guess_distance", "time_s", "iterations", "converg
 """Columns of the outcome array a batch of trials returns."""
 
 
+GUESSES = ("uniform", "feasible")
+"""KTOP guess draws: uniform within the bounds (the spec's "random") or only states meeting Eq. 16."""
+
+
+def check_guesses(guesses: str) -> str:
+    """A guess draw name ("uniform" or "feasible"); a ValueError lists the valid ones."""
+    if guesses not in GUESSES:
+        raise ValueError(f"guesses must be one of {', '.join(GUESSES)}, got {guesses!r}")
+    return guesses
+
+
+AVERAGE_GUESS = ("own", "eq11")
+"""Which mean a table shows as Average guess: the procedure's own objective at the guesses
+(average_guess_objective) or their Eq. 11 distance (average_guess)."""
+
+
+def check_average_guess(kind: str) -> str:
+    """An Average guess reading ("own" or "eq11"); a ValueError lists the valid ones."""
+    if kind not in AVERAGE_GUESS:
+        raise ValueError(f"average_guess must be one of {', '.join(AVERAGE_GUESS)}, got {kind!r}")
+    return kind
+
+
+def shown_average_guess(row, kind: str) -> float:
+    """The Average guess [m] of a table row under the reading ``kind``."""
+    return row.average_guess_objective if check_average_guess(kind) == "own" else row.average_guess
+
+
+def guess_problem(problem: ThrowProblem, guesses: str) -> ThrowProblem:
+    """The problem whose random states are the guesses: the problem itself ("feasible"), or for a
+    KTOP its RSOP twin with the same bounds ("uniform": uniform within them, Eq. 16 met or not)."""
+    if check_guesses(guesses) == "uniform" and problem.kind is ProblemKind.KTOP:
+        return problem.variant(kind=ProblemKind.RSOP)
+    return problem
+
+
+def run_trial(problem: ThrowProblem, procedure: str, rng: np.random.Generator, *, local: str = DEFAULT_LOCAL,
+              guesses: str = "feasible") -> LocalResult:
+    """One trial: :func:`run_procedure` with the guess drawn as ``guesses`` says (module docstring)."""
+    drawn = guess_problem(problem, guesses)
+    if drawn is problem:
+        return run_procedure(problem, procedure, rng, local=local)
+    posed = procedure_problem(problem, procedure)
+    guess = initial_guess(procedure_problem(drawn, procedure), procedure, rng,
+                          compiled=check_local(local) == "sqp")
+    return solve_local(posed, guess, local=local)
+
+
 def procedure_number(procedure: str) -> int:
     """1 for "opt1", ..., 11 for "opt11"."""
     return list(PROCEDURES).index(check_procedure(procedure)) + 1
 
 
 def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, trials,
-              local: str = DEFAULT_LOCAL) -> np.ndarray:
+              local: str = DEFAULT_LOCAL, guesses: str = "feasible") -> np.ndarray:
     """Trials ``trials`` (indices) of ``procedure`` on ``problem``: outcome array (len, 7).
 
     Columns as :data:`OUTCOME_FIELDS`. Runs in a joblib worker; the numba kernels are warmed first.
-    local: the local solver ("sqp" or "slsqp").
+    local: the local solver ("sqp" or "slsqp"); guesses: the KTOP guess draw (module docstring).
     """
     warm_up(problem)
     throw = problem.variant(reach_constraint=False)
@@ -52,7 +112,7 @@ def run_batch(problem: ThrowProblem, procedure: str, seed: int, stream: int, tri
         for row, trial in enumerate(trials):
             rng = trial_rng(seed, stream, trial)
             t0 = time.perf_counter()
-            res = run_procedure(problem, procedure, rng, local=local)
+            res = run_trial(problem, procedure, rng, local=local, guesses=guesses)
             elapsed = time.perf_counter() - t0
             dist, guess = throw.distance(np.stack([res.x, res.x_guess]))
             feasible = throw.violation(res.x)[0] <= FEASIBLE_TOL
