@@ -132,6 +132,80 @@ def test_study_bounds_open_every_joint_to_360_degrees(arms):
         rsop_table(arms["rr"], trials=2, procedures=["opt9"], jobs=1, bounds="wide")
 
 
+def test_uniform_ktop_guesses_fill_the_bounds_and_include_infeasible_states(arms):
+    """The uniform draw is uniform within the position and velocity bounds (quartiles of every
+    coordinate where a uniform distribution puts them) and so includes states that break Eq. 16; the
+    feasible draw never does. Both use the same random numbers: the same positions, the same speed signs."""
+    from simthrow.experiments.trials import guess_problem
+
+    prob = problem_for(arms["rrr"], "ktop", accel=0.5)
+    count = 4000
+    uniform = guess_problem(prob, "uniform").random_states(np.random.default_rng(7), count)
+    feasible = guess_problem(prob, "feasible").random_states(np.random.default_rng(7), count)
+    assert guess_problem(prob, "feasible") is prob
+    lo, hi = prob.lower, prob.upper
+    assert np.all(uniform >= lo) and np.all(uniform <= hi)
+    cdf = (uniform[:, None, :] <= (lo + np.array([[0.25], [0.5], [0.75]]) * (hi - lo))[None]).mean(axis=0)
+    np.testing.assert_allclose(cdf, np.array([[0.25], [0.5], [0.75]]) * np.ones((1, 2 * prob.n)), atol=0.03)
+    assert (prob.violation(uniform) > 0).mean() > 0.5  # at 0.5 rad/s^2 most uniform states break Eq. 16
+    assert np.all(prob.violation(feasible) == 0)
+    n = prob.n
+    np.testing.assert_array_equal(uniform[:, :n], feasible[:, :n])
+    assert np.all(np.abs(feasible[:, n:]) <= np.abs(uniform[:, n:]))
+    assert np.all(np.sign(feasible[:, n:]) * np.sign(uniform[:, n:]) >= 0)
+    # An RSOP has no Eq. 16: both draws are one and the same.
+    rsop = problem_for(arms["rrr"], "rsop")
+    assert guess_problem(rsop, "uniform") is rsop
+    with pytest.raises(ValueError, match="guesses"):
+        guess_problem(prob, "gaussian")
+
+
+def test_ktop_guess_draw_reaches_the_trials(arms):
+    """The same trials with the two draws start from different guesses, and the uniform ones include
+    guesses that break Eq. 16 (the local solve still ends feasible)."""
+    from simthrow.experiments.trials import run_batch
+
+    prob = problem_for(arms["rr"], "ktop", accel=0.5)
+    runs = {g: run_batch(prob, "opt2", 0, 1002, range(40), "sqp", g) for g in ("uniform", "feasible")}
+    assert not np.array_equal(runs["uniform"][:, 1], runs["feasible"][:, 1])
+    sweeps = {g: ktop_sweep(arms["rr"], accels=[0.5], trials=8, procedure="opt2", jobs=1, guesses=g)
+              for g in ("uniform", "feasible")}
+    assert sweeps["uniform"].to_dict()["guesses"] == "uniform"
+    assert sweeps["uniform"].rows[0].average_guess != sweeps["feasible"].rows[0].average_guess
+    with pytest.raises(ValueError, match="guesses"):
+        ktop_sweep(arms["rr"], accels=[0.5], trials=2, jobs=1, guesses="gaussian")
+
+
+def test_experiment_commands_default_to_the_study_conditions_on_the_study_arms(capsys):
+    """experiment rsop/ktop on a study arm: +-360 deg bounds, uniform KTOP guesses, Average guess the
+    procedure's own objective (Eq. 12 for Opt2, so below the Eq. 11 mean when a guess never lands);
+    the options give the model's conditions back."""
+    def run(*argv):
+        assert main(["experiment", *argv, "--arm", "rr", "--trials", "12", "--jobs", "1", "--json"]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    study = run("rsop", "--procedures", "opt2")
+    model = run("rsop", "--procedures", "opt2", "--bounds", "model", "--average-guess", "eq11")
+    assert (study["bounds"], study["average_guess_kind"]) == ("study", "own")
+    assert (model["bounds"], model["average_guess_kind"]) == ("model", "eq11")
+    assert study["rows"][0]["average_guess"] != model["rows"][0]["average_guess"]  # other bounds, other guesses
+    ktop = run("ktop", "--accels", "0.5", "--procedure", "opt2")
+    feasible = run("ktop", "--accels", "0.5", "--procedure", "opt2", "--guesses", "feasible")
+    assert (ktop["guesses"], ktop["average_guess_kind"]) == ("uniform", "own")
+    assert feasible["guesses"] == "feasible" and feasible["average_guess_kind"] == "own"
+    assert ktop["rows"][0]["average_guess"] != feasible["rows"][0]["average_guess"]
+
+
+def test_average_guess_column_follows_the_reading(arms):
+    table = rsop_table(arms["rr"], trials=30, procedures=["opt2"], jobs=1, average_guess="own")
+    row = table.rows[0]
+    assert row.average_guess_objective < row.average_guess  # Opt2's Eq. 12 counts negative apex heights
+    cells = report.rsop_table_rows(table).rows[0]
+    assert cells[3] == row.average_guess_objective
+    eq11 = dataclasses.replace(table, average_guess_kind="eq11")
+    assert report.rsop_table_rows(eq11).rows[0][3] == row.average_guess
+
+
 def test_success_counts_trials_within_five_percent_of_the_best():
     outcomes = np.array([[10.0, 1, 0.001, 5, 1, 1], [9.6, 1, 0.001, 5, 1, 1],
                          [9.4, 1, 0.001, 5, 1, 1], [12.0, 1, 0.001, 5, 1, 0]])  # last: infeasible
@@ -247,6 +321,12 @@ def test_experiment_all_writes_the_results_page(tmp_path, capsys):
     for image in ("results/rsop_6r.png", "results/ktop_rrr.png", "results/design_6r.png",
                   "results/pendulum.png", "results/global.png"):
         assert f"]({image})" in text and (tmp_path / "docs" / image).is_file()
+    # Both conditions side by side: the study's under the plain names, the model's with a suffix.
+    assert "Study's conditions" in text and "Model's conditions" in text and "feasible guesses" in text
+    assert json.loads((out / "rsop_rr.json").read_text())["bounds"] == "study"
+    assert json.loads((out / "rsop_rr_model.json").read_text())["bounds"] == "model"
+    assert json.loads((out / "ktop_rr.json").read_text())["guesses"] == "uniform"
+    assert json.loads((out / "ktop_rr_jerk10_feasible.json").read_text())["guesses"] == "feasible"
 
 
 @pytest.mark.parametrize("argv, message", [
