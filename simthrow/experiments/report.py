@@ -399,6 +399,84 @@ RSOP_CONDITIONS = [
     "each choice does.", ""]
 
 
+def _pair(a, b, fmt="{:.1f}") -> str:
+    return f"{fmt.format(a)} / {fmt.format(b)}"
+
+
+def conditions_section(rsop, rsop_model, sweeps, sweeps_model) -> list:
+    """The page's summary of the study's conditions against the model's, computed from the records."""
+    lines = ["## The study's conditions and the model's", "",
+             "On the study arms `simthrow experiment rsop` and `experiment ktop` run by default what the study "
+             "is taken to have run (spec sections 3-4): the RSOP with +-360 deg on every joint (its Table 5 "
+             "ranges, +-150 deg on the pitch joints, are titled \"KTOP analysis joint bounds\"), every random "
+             "guess uniform within the position and velocity bounds (for the KTOP too, whether or not it "
+             "meets Eq. 16), and as Average guess the mean of each procedure's own objective at its guesses. "
+             "The model's conditions stay available (`--bounds model`, `--guesses feasible`, "
+             "`--average-guess eq11`); both are on this page, from the same random numbers (the uniform and "
+             "the feasible KTOP draw share their positions and speed signs). Cells below: *study / model*.",
+             ""]
+    model = {t.arm: t for t in rsop_model}
+    pairs = [(t, model[t.arm]) for t in rsop if t.arm in model]
+    if pairs:
+        diff = max(abs(max(r.best for r in t.rows) - max(r.best for r in m.rows)) for t, m in pairs)
+        lines += ["| Arm | RSOP Best, largest row difference (m) | Opt1 Success (%) | Opt2 Success (%) | "
+                  "Opt9 Success (%) | Opt9 Average (m) | Opt2 Average guess (m) |",
+                  "|---|---:|---:|---:|---:|---:|---:|"]
+        for t, m in pairs:
+            d = max(abs(a.best - b.best) for a, b in zip(t.rows, m.rows))
+            cells = [f"{d:.1e}"]
+            for proc, field, fmt in (("opt1", "success_pct", "{:.1f}"), ("opt2", "success_pct", "{:.1f}"),
+                                     ("opt9", "success_pct", "{:.1f}"), ("opt9", "average", "{:.4f}")):
+                try:
+                    cells.append(_pair(getattr(t.row(proc), field), getattr(m.row(proc), field), fmt))
+                except KeyError:
+                    cells.append("")
+            try:
+                cells.append(_pair(_guess(t, t.row("opt2")), _guess(m, m.row("opt2")), "{:.4f}"))
+            except KeyError:
+                cells.append("")
+            lines.append(f"| {t.arm.upper()} | " + " | ".join(cells) + " |")
+        same = diff <= 1e-4
+        lines += ["", f"RSOP: the best distance of each table differs by {diff:.1e} m between the two bounds"
+                  + (", so the optima do not sit on the pitch joints' +-150 deg bounds" if same else "")
+                  + "; Success and Average change where inferior local "
+                  "optima sat on those bounds (the 6R's shoulder, [solvers.md](solvers.md)). The Average "
+                  "guess of a procedure with Eq. 12 and single guesses (Opt2, Opt4, Opt5, Opt6) is lower "
+                  "under the study's reading, as the guesses that never land count with their negative apex "
+                  "heights; for Eq. 11 procedures and best-of-N guesses (whose best guess lands) the two "
+                  "readings agree.", ""]
+    fmodel = {(s.arm, s.jerk): s for s in sweeps_model}
+    kpairs = [(s, fmodel[(s.arm, s.jerk)]) for s in sweeps if (s.arm, s.jerk) in fmodel]
+    if kpairs:
+        kdiff = max(abs(a.best - b.best) for s, m in kpairs for a, b in zip(s.rows, m.rows))
+        lines += ["| Arm, jerk | KTOP Best, largest row difference (m) | Average guess at the highest / lowest "
+                  "limit (m) | Success at the lowest limit (%) | Average at the lowest limit (m) |",
+                  "|---|---:|---:|---:|---:|"]
+        for s, m in kpairs:
+            d = max(abs(a.best - b.best) for a, b in zip(s.rows, m.rows))
+            hi, lo = s.rows[0], s.rows[-1]
+            mhi, mlo = m.rows[0], m.rows[-1]
+            jerk = "none" if s.jerk is None else f"{s.jerk:g}"
+            lines.append(f"| {s.arm.upper()}, {jerk} | {d:.1e} | "
+                         f"{_guess(s, hi):.4f} / {_guess(s, lo):.4f} against {_guess(m, mhi):.4f} / "
+                         f"{_guess(m, mlo):.4f} | {_pair(lo.success_pct, mlo.success_pct)} | "
+                         f"{_pair(lo.average, mlo.average, '{:.4f}')} |")
+        lines += ["", "KTOP: the uniform guesses' Average guess hardly depends on the acceleration limit (they "
+                  "are the RSOP's guesses, and at low limits many of them break Eq. 16 and throw farther than "
+                  "any feasible state), while the feasible guesses' falls with the limit. "
+                  + (f"Best does not depend on the draw (at most {kdiff:.1e} m apart); " if kdiff <= 1e-4 else
+                     f"Best differs by up to {kdiff:.1e} m between the draws; ")
+                  + "Success and Average depend on it, in either direction per arm (Opt9 ranks the uniform "
+                  "guesses by Eq. 12 alone, and the local solve then has to restore Eq. 16).", "",
+                  "Not explained: this repository does not hold the study's own tables, so whether these are "
+                  "its conditions is decided by the spec's definition of a random guess and the patterns "
+                  "above, not by matching its numbers. Opt3/Opt4 (the Eq. 13 constraint) and Opt5/Opt6 "
+                  "(full-speed guesses, infeasible for a KTOP at low limits) depend most on the local solver: "
+                  "the study used MATLAB's fmincon SQP, simthrow SLSQP or its compiled SQP "
+                  "(docs/experiments.md gives both on the same guesses).", ""]
+    return lines
+
+
 def _rsop_conditions(table) -> str:
     bounds = "+-360 deg on every joint" if table.bounds == "study" else "the model's joint ranges"
     return f"{bounds}, Average guess {_GUESS_TEXT[getattr(table, 'average_guess_kind', 'eq11')]}"
@@ -427,6 +505,8 @@ def results_page(out_dir: Path, page: Path, *, rsop=(), sweeps=(), rr=None, sixr
              "that state never reaches the landing plane; Success is the share of trials within 5 % of "
              "the best of that row. Each table's JSON, CSV and markdown sit next to its plot in "
              f"[`{rel.as_posix()}/`]({rel.as_posix()}/).", ""]
+    if rsop_model or sweeps_model:
+        lines += conditions_section(rsop, rsop_model, sweeps, sweeps_model)
     if rsop:
         lines += ["## RSOP: procedures Opt1..Opt11 (spec section 3)", ""]
         if rsop_model:
