@@ -194,6 +194,11 @@ def test_experiment_commands_default_to_the_study_conditions_on_the_study_arms(c
     assert (ktop["guesses"], ktop["average_guess_kind"]) == ("uniform", "own")
     assert feasible["guesses"] == "feasible" and feasible["average_guess_kind"] == "own"
     assert ktop["rows"][0]["average_guess"] != feasible["rows"][0]["average_guess"]
+    # Another arm keeps the model's conditions by default: the study's apply to its own arms only.
+    assert main(["experiment", "rsop", "--arm", "ur5e", "--trials", "2", "--procedures", "opt9",
+                 "--jobs", "1", "--json"]) == 0
+    other = json.loads(capsys.readouterr().out)
+    assert (other["bounds"], other["average_guess_kind"]) == ("model", "eq11")
 
 
 def test_average_guess_column_follows_the_reading(arms):
