@@ -505,6 +505,10 @@ def results_page(out_dir: Path, page: Path, *, rsop=(), sweeps=(), rr=None, sixr
              "that state never reaches the landing plane; Success is the share of trials within 5 % of "
              "the best of that row. Each table's JSON, CSV and markdown sit next to its plot in "
              f"[`{rel.as_posix()}/`]({rel.as_posix()}/).", ""]
+    if s.get("load") is not None:
+        lines += ["Load average of the machine at the end of the run: "
+                  + " / ".join(f"{v:.2f}" for v in s["load"]) + " (1, 5, 15 min); the times are those of a "
+                  "machine with that load.", ""]
     if rsop_model or sweeps_model:
         lines += conditions_section(rsop, rsop_model, sweeps, sweeps_model)
     if rsop:

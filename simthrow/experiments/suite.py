@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from simthrow.model.arm import BUILTIN_ARMS, Arm
@@ -66,7 +67,7 @@ def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int 
         page = Path(page)
         page.parent.mkdir(parents=True, exist_ok=True)
         settings = {"trials": trials, "seed": seed, "jobs": tables[0].jobs if tables else jobs,
-                    "backend": backend, "local": local}
+                    "backend": backend, "local": local, "load": os.getloadavg()}
         atomic_write(page, report.results_page(out_dir, page, rsop=tables, sweeps=sweeps, rr=rr, sixr=sixr,
                                                pendulum=pend, comparisons=comparisons, settings=settings,
                                                rsop_model=tables_model, sweeps_model=sweeps_model))
