@@ -55,7 +55,7 @@ def test_dask_local_cluster_gives_the_loky_results(arms, capsys):
         dask = rsop_table(arms["rr"], backend="dask", scheduler=cluster.scheduler_address, **kw)
         assert main(["experiment", "rsop", "--arm", "rr", "--trials", "8", "--procedures", "opt2,opt9",
                      "--seed", "11", "--backend", "dask", "--scheduler", cluster.scheduler_address,
-                     "--json"]) == 0
+                     "--bounds", "model", "--json"]) == 0
     assert dask.backend == "dask"
     assert _without_times(dask) == _without_times(loky)
     rows = json.loads(capsys.readouterr().out)["rows"]

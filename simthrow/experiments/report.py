@@ -470,10 +470,12 @@ def conditions_section(rsop, rsop_model, sweeps, sweeps_model) -> list:
                   "guesses by Eq. 12 alone, and the local solve then has to restore Eq. 16).", "",
                   "Not explained: this repository does not hold the study's own tables, so whether these are "
                   "its conditions is decided by the spec's definition of a random guess and the patterns "
-                  "above, not by matching its numbers. Opt3/Opt4 (the Eq. 13 constraint) and Opt5/Opt6 "
-                  "(full-speed guesses, infeasible for a KTOP at low limits) depend most on the local solver: "
-                  "the study used MATLAB's fmincon SQP, simthrow SLSQP or its compiled SQP "
-                  "(docs/experiments.md gives both on the same guesses).", ""]
+                  "above, not by matching its numbers. The study ran MATLAB's fmincon SQP, simthrow runs SLSQP "
+                  "(this page) or its compiled SQP; Opt3/Opt4 (the Eq. 13 constraint) and Opt5/Opt6 "
+                  "(full-speed guesses) are the rows where the local solver matters most, and from the same "
+                  "guesses simthrow's two solvers give the same Best and a Success a few points apart at "
+                  "most (docs/experiments.md), so a larger difference to the study's table would point to "
+                  "another reading of those procedures rather than to the solver.", ""]
     return lines
 
 
