@@ -186,7 +186,10 @@ def test_validate_reports_the_release_and_the_compensation_removes_the_latency(c
 
     assert main(["validate", "--arm", "rr", "--release-latency", "0.05", "--json"]) == 1  # lands far off
     late = json.loads(capsys.readouterr().out)
-    assert set(late["release"]) == {"latency", "jitter", "compensated", "command_time", "actual_release_time"}
+    # the five keys, and with a latency the landing error with and without compensation
+    assert set(late["release"]) == {"latency", "jitter", "compensated", "command_time", "actual_release_time",
+                                    "landing_error_compensated", "landing_error_uncompensated"}
+    assert late["release"]["landing_error_uncompensated"] == late["landing_error"]
     assert late["release"]["actual_release_time"] == pytest.approx(late["trajectory"]["release_time"] + 0.05, abs=1e-12)
     assert late["landing_error"] > 0.1
     assert main(["validate", "--arm", "rr", "--release-latency", "0.05", "--compensate", "--json"]) == 0
