@@ -17,14 +17,15 @@ import json
 import time
 
 import numpy as np
-from _machine import load, stamp
 
 from simthrow.model.arm import Arm
 from simthrow.model.limits import LimitOverrides
-from simthrow.pipeline.config import ThrowConfig
 from simthrow.optimize.aim import AimCriterion
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline.aim import aim_targets, aimer_for, choose
+from simthrow.pipeline.config import ThrowConfig
+
+from _machine import load, stamp
 
 
 def targets_for(arm: Arm, count: int, seed: int) -> np.ndarray:

@@ -13,12 +13,12 @@ import json
 import os
 import time
 
-from _machine import load, stamp
-
 from simthrow.flight import VACUUM, DragFlight, ball_named
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline import ThrowConfig, run
+
+from _machine import load, stamp
 
 
 def _fastest(fn, repeat: int):

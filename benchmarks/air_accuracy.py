@@ -18,12 +18,12 @@ import os
 
 import numpy as np
 
-from _machine import load, stamp
-
 import simthrow.pipeline.throw as throw
 from simthrow.flight import DragFlight, ball_named
 from simthrow.model.arm import Arm
 from simthrow.pipeline import ThrowConfig, plan, run
+
+from _machine import load, stamp
 
 INTEGRATORS = ("rk4", "implicitfast", "implicit")
 TIMESTEPS = (1e-3, 5e-4, 2.5e-4)

@@ -16,11 +16,11 @@ import json
 import sys
 import time
 
-from _machine import load, load_line, with_machine
-
+from simthrow.experiments.rsop import rsop_table
 from simthrow.model.arm import Arm
 from simthrow.parallel import default_jobs
-from simthrow.experiments.rsop import rsop_table
+
+from _machine import load, load_line, with_machine
 
 ARMS = ("rr", "rrr", "6r")
 STUDY_OPT9_MS = {"rr": 27.0, "rrr": 43.0, "6r": 137.0}

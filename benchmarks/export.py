@@ -13,11 +13,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from _machine import load, stamp
-
 from simthrow.export.files import export_throw, write_export
 from simthrow.model.arm import Arm
 from simthrow.pipeline import plan
+
+from _machine import load, stamp
 
 CASES = (("ur5e", 500.0), ("ur5e", 125.0), ("panda", 1000.0), ("6r", 1000.0))
 

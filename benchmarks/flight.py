@@ -15,11 +15,11 @@ import time
 
 import numpy as np
 
-from _machine import load, stamp
-
 from simthrow.flight import VACUUM, DragFlight, ball_named
 from simthrow.flight import drag as D
 from simthrow.flight.balls import BALLS
+
+from _machine import load, stamp
 
 
 def _median_us(fn, count: int, repeat: int) -> float:

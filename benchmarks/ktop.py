@@ -20,11 +20,11 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from _machine import stamp
-
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import problem_for
 from simthrow.optimize.solvers import solve
+
+from _machine import stamp
 
 
 def bench(arm_name: str, accel: float, jerk, seeds: int, local: str) -> dict:

@@ -18,12 +18,13 @@ import sys
 
 import numpy as np
 from scipy.optimize import minimize
-from _machine import load, load_line, with_machine
 from tqdm import tqdm
 
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import optimize, problem_for
 from simthrow.optimize.solvers import initial_guess, solve_local
+
+from _machine import load, load_line, with_machine
 
 
 def gradient_flow(prob, X, steps=4000, rate=0.01):

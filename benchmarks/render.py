@@ -39,7 +39,6 @@ import simthrow  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
 # isort: split
 import mujoco
 import numpy as np
-from _machine import load, load_line, with_machine
 
 from simthrow.flight.vacuum import G, flight_time, landing_point
 from simthrow.model.arm import Arm
@@ -49,6 +48,8 @@ from simthrow.render.camera import CameraView
 from simthrow.render.frames import default_workers
 from simthrow.render.video import prepare_frames, render_throw
 from simthrow.trajectory.throw import plan_throw
+
+from _machine import load, load_line, with_machine
 
 RELEASE_STATES = {
     # KTOP optima with qddot_max = 10 rad/s^2 on every joint (simthrow ktop --arm NAME --accel 10).

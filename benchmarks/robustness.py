@@ -20,11 +20,11 @@ import time
 import mujoco
 import numpy as np
 
-from _machine import stamp
-
 from simthrow.model.arm import Arm
 from simthrow.pipeline import plan
 from simthrow.pipeline.robustness import robustness
+
+from _machine import stamp
 
 
 def main(argv=None) -> int:

@@ -16,12 +16,13 @@ import sys
 import time
 
 import numpy as np
-from _machine import load, load_line, with_machine
 from tqdm import tqdm
 
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import problem_for
 from simthrow.optimize.solvers import run_procedure
+
+from _machine import load, load_line, with_machine
 
 
 def bench(arm_name: str, trials: int, seed: int, procedure: str = "opt9", local: str = "sqp") -> dict:

@@ -12,10 +12,11 @@ import sys
 import time
 
 import numpy as np
-from _machine import load, load_line, with_machine
 
 from simthrow.model.limits import Limits
 from simthrow.trajectory.throw import plan_throw
+
+from _machine import load, load_line, with_machine
 
 
 def fastest(fn, repeats: int = 5) -> float:

@@ -16,10 +16,11 @@ import sys
 import time
 
 import mujoco
-from _machine import load, load_line, with_machine
 
 from simthrow.model.arm import Arm
 from simthrow.pipeline.throw import validate
+
+from _machine import load, load_line, with_machine
 
 LIMIT_SETS = ((10.0, 100.0), (1.0, 20.0))
 """(acceleration [rad/s^2], jerk [rad/s^3]) on every joint: the CLI defaults and the slow set."""

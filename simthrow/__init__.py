@@ -18,6 +18,8 @@ _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __version__ = "0.1.0"
 
+# isort: off
+# (The package's imports follow the environment set-up above on purpose; kept in hand-aligned form.)
 from simthrow.errors import (InfeasibleError, InputError, LimitError, ModelError, RenderError,  # noqa: E402
                              SimthrowError, SimulationError)
 from simthrow.flight import (BALLS, SEA_LEVEL, VACUUM, Air, Ball, DragFlight, FlightModel, VacuumFlight,  # noqa: E402
@@ -31,6 +33,7 @@ from simthrow.pipeline import (ThrowConfig, ThrowPlan, ValidationReport, Verdict
                                run, validate)
 from simthrow.simulate.rollout import Gains, Rollout, simulate  # noqa: E402
 from simthrow.trajectory.throw import ThrowTrajectory, plan_throw  # noqa: E402
+# isort: on
 
 __all__ = [
     "Air", "Arm", "BALLS", "Ball", "DragFlight", "FlightModel", "SEA_LEVEL", "ball_named", "Gains", "InfeasibleError", "InputError", "LimitError", "LimitOverrides", "Limits",

@@ -2,6 +2,8 @@
 
 import simthrow  # noqa: F401  (first: sets MUJOCO_GL and the BLAS thread count before numpy loads)
 
+# isort: split
+
 import numpy as np
 import pytest
 

@@ -11,8 +11,17 @@ import pytest
 
 from simthrow.cli import main
 from simthrow.flight import VACUUM, VacuumFlight
-from simthrow.optimize.aim import (HIT_TOL, AimCriterion, Aimer, OutOfReachError, _release_kinematics,
-                                   accel_time, reachable_speed, release_landing, throw_duration)
+from simthrow.optimize.aim import (
+    HIT_TOL,
+    AimCriterion,
+    Aimer,
+    OutOfReachError,
+    _release_kinematics,
+    accel_time,
+    reachable_speed,
+    release_landing,
+    throw_duration,
+)
 from simthrow.optimize.solve import optimize, problem_for
 from simthrow.pipeline.aim import aim_targets, aim_throw, read_targets
 from simthrow.pipeline.config import DEFAULT_TOLERANCE as MISS_TOL

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from simthrow.model.arm import Arm
 from simthrow.cli import main
-from simthrow.simulate.dynamics import trajectory_torques
+from simthrow.model.arm import Arm
 from simthrow.pipeline.throw import validate
+from simthrow.simulate.dynamics import trajectory_torques
 
 # The study's RR arm written from scratch, as a user would: different body structure (a fixed frame
 # body for the post, the elbow joint's anchor given by pos on the joint instead of the body), no

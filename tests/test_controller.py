@@ -7,11 +7,18 @@ import pytest
 from simthrow.errors import InputError, ModelError
 from simthrow.export.stream import sample_stream
 from simthrow.model.arm import Arm, builtin_model_path, load_spec, read_side_file
-from helpers_robot import planned_throw
-from simthrow.simulate.control import (PositionControl, ServoGains, has_position_actuators, learn_stream,
-                                       measured_at_samples, with_motors)
+from simthrow.simulate.control import (
+    PositionControl,
+    ServoGains,
+    has_position_actuators,
+    learn_stream,
+    measured_at_samples,
+    with_motors,
+)
 from simthrow.simulate.dynamics import InverseDynamics, torque_limits
 from simthrow.simulate.rollout import simulate
+
+from helpers_robot import planned_throw
 
 
 def menagerie_like_ur5e() -> Arm:

@@ -9,8 +9,16 @@ import numpy as np
 import pytest
 
 from simthrow.cli import main
+from simthrow.experiments.design import (
+    ktop_distance,
+    rr_arm,
+    rr_design,
+    rr_workspace,
+    sixr_arm,
+    sixr_design,
+    sixr_feasible,
+)
 from simthrow.model.scene import build_scene
-from simthrow.experiments.design import ktop_distance, rr_arm, rr_design, rr_workspace, sixr_arm, sixr_design, sixr_feasible
 
 SHOULDER = 0.1
 

@@ -6,13 +6,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from simthrow.model.arm import Arm
-from simthrow.simulate.dynamics import InverseDynamics, torque_limits, trajectory_torques
 from simthrow.errors import LimitError
-from simthrow.pipeline.torque_feasible import farthest_torque_feasible
+from simthrow.model.arm import Arm
 from simthrow.model.limits import resolve_limits
-from simthrow.trajectory.throw import plan_throw
 from simthrow.optimize.solve import optimize
+from simthrow.pipeline.torque_feasible import farthest_torque_feasible
+from simthrow.simulate.dynamics import InverseDynamics, torque_limits, trajectory_torques
+from simthrow.trajectory.throw import plan_throw
 
 
 def potential_energy(model, qadr, q, skip_body, g=9.81):

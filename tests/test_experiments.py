@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from simthrow import parallel
 from simthrow.cli import main
 from simthrow.errors import SimthrowError
-from simthrow import parallel
 from simthrow.experiments import report
 from simthrow.experiments.global_compare import compare_global
 from simthrow.experiments.ktop import ktop_sweep

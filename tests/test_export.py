@@ -12,6 +12,7 @@ from simthrow.errors import InputError
 from simthrow.export.files import check_path, export_throw, nanoseconds, read_export, write_export
 from simthrow.export.stream import sample_stream
 from simthrow.model.arm import Arm
+
 from helpers_robot import planned_throw
 
 RATES = (125.0, 500.0, 1000.0)
@@ -25,7 +26,7 @@ def throws(arms):
 
 
 def test_the_release_falls_on_a_sample_at_a_multiple_of_the_period(throws):
-    for arm, sol, traj in throws.values():
+    for _arm, _sol, traj in throws.values():
         for rate in RATES:
             s = sample_stream(traj, rate)
             k = s.release_index
@@ -37,7 +38,7 @@ def test_the_release_falls_on_a_sample_at_a_multiple_of_the_period(throws):
 
 
 def test_the_stream_starts_and_ends_at_rest(throws):
-    for arm, sol, traj in throws.values():
+    for _arm, _sol, traj in throws.values():
         for rate in RATES:
             s = sample_stream(traj, rate)
             for m in (0, -1):
@@ -52,7 +53,7 @@ def test_re_differentiated_samples_stay_within_the_limits(throws):
     over the samples' span (a mean value for first differences, a triangle-weighted mean for
     second differences), so it can never exceed that quantity's bound: the discretisation adds
     nothing, and the only allowance is rounding (1e-9 relative)."""
-    for arm, sol, traj in throws.values():
+    for _arm, sol, traj in throws.values():
         lim = sol.limits
         for rate in RATES:
             s = sample_stream(traj, rate)

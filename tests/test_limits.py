@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from simthrow.errors import LimitError
-from simthrow.model.limits import Limits, displacement, displacement_and_derivative, max_speed_for_displacement, study_eq15_displacement
+from simthrow.model.limits import (
+    Limits,
+    displacement,
+    displacement_and_derivative,
+    max_speed_for_displacement,
+    study_eq15_displacement,
+)
 
 
 def test_acceleration_only_is_eq14():

@@ -3,12 +3,11 @@ and how the air optimum relates to the vacuum optimum."""
 
 import numpy as np
 import pytest
+from conftest import ARMS
 from scipy.optimize import differential_evolution
 
 from simthrow.flight import VACUUM, DragFlight, ball_named
 from simthrow.optimize.solve import optimize, problem_for
-
-from conftest import ARMS
 
 TENNIS = DragFlight(ball_named("tennis"))
 TENNIS_SPIN = DragFlight(ball_named("tennis"), magnus=True)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from simthrow.errors import LimitError
-from simthrow.optimize.solve import problem_for
 from simthrow.optimize.problems import ThrowProblem
+from simthrow.optimize.solve import problem_for
 
 from helpers import ARMS
 

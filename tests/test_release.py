@@ -10,8 +10,14 @@ from simthrow.errors import InputError
 from simthrow.flight.vacuum import VACUUM
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import optimize
-from simthrow.simulate.release import (ReleaseTiming, held_ball_state, hermite, landings_from,
-                                       release_sensitivity, trajectory_sensitivity)
+from simthrow.simulate.release import (
+    ReleaseTiming,
+    held_ball_state,
+    hermite,
+    landings_from,
+    release_sensitivity,
+    trajectory_sensitivity,
+)
 from simthrow.simulate.rollout import simulate
 from simthrow.trajectory.throw import plan_throw
 

@@ -26,7 +26,17 @@ from simthrow.model.scene import build_scene
 from simthrow.render.camera import CameraView, fit_camera
 from simthrow.render.frames import FramePainter, FrameSource
 from simthrow.render.overlay import summary_lines
-from simthrow.render.video import RenderError, RenderInfo, check_video_options, check_video_path, frame_count, frame_times, prepare_frames, render_throw, sample_qpos
+from simthrow.render.video import (
+    RenderError,
+    RenderInfo,
+    check_video_options,
+    check_video_path,
+    frame_count,
+    frame_times,
+    prepare_frames,
+    render_throw,
+    sample_qpos,
+)
 
 G = 9.81
 SMALL = dict(width=160, height=120)
@@ -591,8 +601,8 @@ def test_validate_renders_the_simulated_throw(tmp_path, capsys):
 
 
 def test_validate_rejects_a_bad_video_path_before_simulating(tmp_path, capsys, monkeypatch):
-    from simthrow.cli import main
     import simthrow.pipeline.throw
+    from simthrow.cli import main
 
     def no_simulation(*args, **kwargs):
         raise AssertionError("simulated before checking the video path")

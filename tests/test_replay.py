@@ -11,9 +11,10 @@ from simthrow.errors import InputError
 from simthrow.export.files import export_throw, read_export, write_export
 from simthrow.model.arm import Arm
 from simthrow.pipeline.replay import replay
-from helpers_robot import planned_throw
 from simthrow.simulate.control import PositionControl
 from simthrow.simulate.rollout import simulate
+
+from helpers_robot import planned_throw
 
 
 @pytest.fixture(scope="module")

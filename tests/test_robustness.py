@@ -9,9 +9,10 @@ import pytest
 
 from simthrow.cli import main
 from simthrow.errors import InputError
-from helpers_robot import planned_throw
 from simthrow.pipeline.robustness import ball_states, draw_errors, robustness
 from simthrow.simulate.rollout import simulate
+
+from helpers_robot import planned_throw
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,20 @@ import pytest
 from simthrow.errors import InputError, ModelError
 from simthrow.model.arm import Arm, builtin_model_path, load_spec, mjcf_dir, shipped_arms
 from simthrow.model.kinematics import SerialChain
-from simthrow.model.scene import (BALL_BODY, BALL_JOINT, CAMERA, FLOOR, GRIP, GRIP_SOLIMP, LIGHT, Fluid,
-                                  build_scene, find_ball, grip_solref, reach)
+from simthrow.model.scene import (
+    BALL_BODY,
+    BALL_JOINT,
+    CAMERA,
+    FLOOR,
+    GRIP,
+    GRIP_SOLIMP,
+    LIGHT,
+    Fluid,
+    build_scene,
+    find_ball,
+    grip_solref,
+    reach,
+)
 
 SITE = "ball_site"
 SHIPPED_ARMS = shipped_arms()

@@ -7,9 +7,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from simthrow.errors import ModelError, SimthrowError, SimulationError
 from simthrow.flight import vacuum as ballistics
 from simthrow.model.arm import Arm, builtin_model_path, load_spec
-from simthrow.errors import ModelError, SimthrowError, SimulationError
 from simthrow.model.limits import Limits, max_speed_for_displacement
 from simthrow.optimize.solve import optimize
 from simthrow.simulate.rollout import Gains, simulate
@@ -35,7 +35,7 @@ def ball_centre(rollout):
 
 
 def test_release_falls_on_a_step_boundary_at_the_planned_time(throws):
-    for arm, sol, traj, r in throws.values():
+    for arm, _sol, traj, r in throws.values():
         h = arm.model.opt.timestep
         assert r.timestep == h
         np.testing.assert_allclose(np.diff(r.times), h, rtol=0, atol=1e-12)
@@ -49,7 +49,7 @@ def test_ball_rides_the_site_until_the_release_step_and_flies_free_from_it(throw
     along with the arm (velocity change far from g h), the first free step must change the ball's
     velocity by exactly g h."""
     g = np.array([0.0, 0.0, -ballistics.G])
-    for arm, sol, traj, r in throws.values():
+    for arm, _sol, _traj, r in throws.values():
         K, h = r.release_index, r.timestep
         site = arm.chain.position(r.q[:K + 1])
         assert np.max(np.linalg.norm(ball_centre(r)[:K + 1] - site, axis=1)) < 1e-6
@@ -72,7 +72,7 @@ def test_releasing_one_step_early_or_late_moves_the_landing_by_centimetres(throw
 
 
 def test_flight_is_exactly_ballistic(throws):
-    for arm, sol, traj, r in throws.values():
+    for _arm, _sol, _traj, r in throws.values():
         p, v = r.ball_release_position, r.ball_release_velocity
         np.testing.assert_allclose(r.landing_point, ballistics.landing_point(p, v), rtol=0, atol=1e-9)
         assert r.landing_time - r.release_time == pytest.approx(float(ballistics.flight_time(p, v)), abs=1e-9)
@@ -107,7 +107,7 @@ def test_landing_is_the_downward_crossing_interpolated_on_the_parabola(arms):
 
 
 def test_arm_tracks_the_trajectory_through_its_motors(throws):
-    for arm, sol, traj, r in throws.values():
+    for arm, sol, _traj, r in throws.values():
         assert np.max(np.abs(r.q - r.q_ref)) < 1e-5
         assert np.max(np.abs(r.qd - r.qd_ref)) < 1e-4
         p, v = arm.chain.release(sol.q, sol.qdot)

@@ -3,13 +3,12 @@ the KKT conditions, its displacement twin against simthrow.model.limits."""
 
 import numpy as np
 import pytest
+from conftest import ARMS
 
 from simthrow.flight import vacuum as ballistics
 from simthrow.model.limits import displacement_and_derivative
 from simthrow.optimize import _kernels, _sqp
 from simthrow.optimize.solve import problem_for
-
-from conftest import ARMS
 
 
 @pytest.mark.parametrize("name", ARMS)

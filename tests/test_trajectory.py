@@ -8,8 +8,8 @@ import pytest
 import ruckig
 
 from simthrow.errors import LimitError
-from simthrow.model.limits import Limits, displacement, max_speed_for_displacement, study_eq15_displacement
 from simthrow.experiments.displacement import displacement_comparison, displacement_table
+from simthrow.model.limits import Limits, displacement, max_speed_for_displacement, study_eq15_displacement
 from simthrow.trajectory.throw import LimitMargins, ThrowTrajectory, plan_throw
 
 PI = math.pi

@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from simthrow.model.arm import Arm, builtin_model_path, load_spec, read_side_file, side_file_for
 from simthrow.cli import main
 from simthrow.errors import InfeasibleError, ModelError
+from simthrow.model.arm import Arm, builtin_model_path, load_spec, read_side_file, side_file_for
 from simthrow.optimize.solve import optimize
-from simthrow.simulate.rollout import simulate
 from simthrow.pipeline.throw import validate
+from simthrow.simulate.rollout import simulate
 
 LIMIT_SETS = {"default": (10.0, 100.0), "slow": (1.0, 20.0)}
 FIDELITY = 2e-4  # [m] what the shipped arms achieve with margin; the requirement is 5 mm

@@ -10,9 +10,9 @@ from __future__ import annotations
 import importlib
 import sys
 
-from simthrow.errors import SimthrowError
 from simthrow.cli.common import ArgumentParser, CliError
 from simthrow.cli.notices import compile_notice
+from simthrow.errors import SimthrowError
 
 SUBCOMMANDS = ("rsop", "ktop", "validate", "aim", "reach", "robustness", "plan", "replay", "experiment", "design")
 """Modules of simthrow.cli that define a subcommand, in help order."""

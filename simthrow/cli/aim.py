@@ -10,12 +10,22 @@ import math
 import re
 import sys
 
-from simthrow.cli.common import (CliError, add_air_options, add_arm_options, add_limit_options, arm_from_args,
-                                 flight_from_args, fmt_vec, limits_from_args, positive_int, positive_number)
+from simthrow.cli.common import (
+    CliError,
+    add_air_options,
+    add_arm_options,
+    add_limit_options,
+    arm_from_args,
+    flight_from_args,
+    fmt_vec,
+    limits_from_args,
+    positive_int,
+    positive_number,
+)
 from simthrow.cli.video import add_video_options, video_kwargs, video_path
-from simthrow.parallel import BACKENDS, default_jobs
 from simthrow.io import atomic_write, to_json
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.parallel import BACKENDS, default_jobs
 from simthrow.pipeline.aim import AimReport, aim_targets, aim_throw, read_targets
 from simthrow.pipeline.config import DEFAULT_TOLERANCE, ThrowConfig
 from simthrow.simulate.rollout import INTEGRATORS

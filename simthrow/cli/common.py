@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from simthrow.model.arm import BUILTIN_ARMS, Arm, mjcf_dir, shipped_arms
+from simthrow.model.arm import BUILTIN_ARMS, Arm, shipped_arms
 from simthrow.model.limits import LimitOverrides
 
 

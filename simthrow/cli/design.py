@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from simthrow.cli.common import ArgumentParser
-from simthrow.cli.common import grid_count, grid_step, positive_number
+from simthrow.cli.common import ArgumentParser, grid_count, grid_step, positive_number
 from simthrow.cli.experiment import _emit, add_run_options, run_settings
 
 

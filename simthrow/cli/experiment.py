@@ -7,12 +7,23 @@ import argparse
 import sys
 from pathlib import Path
 
-from simthrow.optimize.solve import problem_for
-from simthrow.io import to_json
-from simthrow.optimize.solvers import PROCEDURES, check_procedure
-from simthrow.cli.common import (ArgumentParser, CliError, add_arm_options, arm_from_args, grid_count, job_count,
-                                 grid_step, non_negative_int, positive_limits, positive_number, trial_count)
+from simthrow.cli.common import (
+    ArgumentParser,
+    CliError,
+    add_arm_options,
+    arm_from_args,
+    grid_count,
+    grid_step,
+    job_count,
+    non_negative_int,
+    positive_limits,
+    positive_number,
+    trial_count,
+)
 from simthrow.cli.rsop import add_local_option, procedure_name
+from simthrow.io import to_json
+from simthrow.optimize.solve import problem_for
+from simthrow.optimize.solvers import PROCEDURES, check_procedure
 
 
 def procedure_list(text: str) -> list:

@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+from simthrow.cli.common import (
+    add_air_options,
+    add_arm_options,
+    add_limit_options,
+    air_solution_dict,
+    air_summary,
+    arm_from_args,
+    flight_from_args,
+    limits_from_args,
+    solution_summary,
+)
+from simthrow.cli.rsop import add_local_option, procedure_name
 from simthrow.io import to_json
 from simthrow.optimize.solve import optimize
-from simthrow.cli.common import (add_air_options, add_arm_options, air_solution_dict, air_summary,
-                                 flight_from_args, add_limit_options, arm_from_args, limits_from_args, solution_summary)
-from simthrow.cli.rsop import add_local_option, procedure_name
 
 
 def add_parser(sub) -> None:

@@ -5,11 +5,19 @@ from __future__ import annotations
 
 import time
 
-from simthrow.cli.common import (add_air_options, add_arm_options, add_limit_options, arm_from_args, flight_from_args,
-                                 fmt_vec, limits_from_args, positive_number)
-from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.cli.common import (
+    add_air_options,
+    add_arm_options,
+    add_limit_options,
+    arm_from_args,
+    flight_from_args,
+    fmt_vec,
+    limits_from_args,
+    positive_number,
+)
 from simthrow.cli.robot import non_negative_number
 from simthrow.io import to_json
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 
 
 def add_parser(sub) -> None:

@@ -8,11 +8,19 @@ import math
 import sys
 from pathlib import Path
 
-from simthrow.cli.common import (CliError, add_air_options, add_arm_options, add_limit_options, arm_from_args,
-                                 flight_from_args, limits_from_args, positive_int)
-from simthrow.parallel import default_jobs
+from simthrow.cli.common import (
+    CliError,
+    add_air_options,
+    add_arm_options,
+    add_limit_options,
+    arm_from_args,
+    flight_from_args,
+    limits_from_args,
+    positive_int,
+)
 from simthrow.io import atomic_write, to_json
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.parallel import default_jobs
 from simthrow.pipeline.config import ThrowConfig
 from simthrow.pipeline.reach import DEFAULT_AZIMUTHS, ReachMap, reach, reach_plot
 

@@ -6,11 +6,20 @@ from __future__ import annotations
 import argparse
 import sys
 
-from simthrow.cli.common import (CliError, add_air_options, add_arm_options, add_limit_options, arm_from_args,
-                                 flight_from_args, fmt_vec, int_at_least, limits_from_args)
-from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
+from simthrow.cli.common import (
+    CliError,
+    add_air_options,
+    add_arm_options,
+    add_limit_options,
+    arm_from_args,
+    flight_from_args,
+    fmt_vec,
+    int_at_least,
+    limits_from_args,
+)
 from simthrow.cli.robot import non_negative_number
 from simthrow.io import to_json
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 
 
 def add_parser(sub) -> None:
@@ -50,8 +59,8 @@ def add_parser(sub) -> None:
 
 def run_command(args) -> int:
     from simthrow.pipeline import ThrowConfig, plan
-    from simthrow.pipeline.throw import scene_for
     from simthrow.pipeline.robustness import check_plot_path, robustness, write_plot
+    from simthrow.pipeline.throw import scene_for
     from simthrow.simulate.release import ReleaseTiming
 
     if args.scheduler and args.backend != "dask":

@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+from simthrow.cli.common import (
+    add_air_options,
+    add_arm_options,
+    air_solution_dict,
+    air_summary,
+    arm_from_args,
+    flight_from_args,
+    limits_from_args,
+    solution_summary,
+)
 from simthrow.io import to_json
 from simthrow.optimize.solve import optimize
-from simthrow.cli.common import (add_air_options, add_arm_options, air_solution_dict, air_summary,
-                                 flight_from_args, arm_from_args, limits_from_args, solution_summary)
 from simthrow.optimize.solvers import DEFAULT_LOCAL, LOCAL_SOLVERS, PROCEDURES, check_procedure
 
 

@@ -3,14 +3,22 @@ the simulated landing with the analytic one."""
 
 from __future__ import annotations
 
+from simthrow.cli.common import (
+    add_air_options,
+    add_arm_options,
+    add_limit_options,
+    arm_from_args,
+    flight_from_args,
+    fmt_vec,
+    limits_from_args,
+    positive_number,
+)
+from simthrow.cli.robot import add_controller_options, add_release_options, controller_from_args, release_from_args
+from simthrow.cli.video import add_video_options, video_options
 from simthrow.io import to_json
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.pipeline import DEFAULT_TOLERANCE, ThrowConfig, ValidationReport, run
 from simthrow.simulate.rollout import INTEGRATORS
-from simthrow.cli.common import (add_air_options, add_arm_options, add_limit_options, arm_from_args, flight_from_args,
-                                 fmt_vec, limits_from_args, positive_number)
-from simthrow.cli.robot import add_controller_options, add_release_options, controller_from_args, release_from_args
-from simthrow.cli.video import add_video_options, video_options
 
 
 def add_parser(sub) -> None:

@@ -14,7 +14,15 @@ from pathlib import Path
 
 from simthrow.cli.common import int_at_least, positive_number
 from simthrow.render.frames import default_workers
-from simthrow.render.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH, MAX_SIZE, check_camera, check_video_options, check_video_path
+from simthrow.render.video import (
+    DEFAULT_FPS,
+    DEFAULT_HEIGHT,
+    DEFAULT_WIDTH,
+    MAX_SIZE,
+    check_camera,
+    check_video_options,
+    check_video_path,
+)
 
 
 def frame_size(text: str) -> tuple[int, int]:

@@ -31,12 +31,12 @@ import numpy as np
 from tqdm import tqdm
 
 from simthrow.flight import VACUUM, DragFlight, ball_named
-from simthrow.model.limits import LimitOverrides, resolve_limits
-from simthrow.optimize.solve import problem_for, solution_from
-from simthrow.optimize.solvers import solve
 from simthrow.io import atomic_write, jsonable
 from simthrow.model.arm import Arm
+from simthrow.model.limits import LimitOverrides, resolve_limits
 from simthrow.optimize.air import release_summary
+from simthrow.optimize.solve import problem_for, solution_from
+from simthrow.optimize.solvers import solve
 from simthrow.pipeline import ThrowConfig, plan, run
 
 STARTS = 128

@@ -22,9 +22,9 @@ import mujoco
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
+from simthrow.io import jsonable
 from simthrow.model.arm import BUILTIN_SITE, Arm
 from simthrow.optimize.solve import problem_for
-from simthrow.io import jsonable
 from simthrow.optimize.solvers import solve
 from simthrow.parallel import batches, default_jobs, run_tasks
 
@@ -50,7 +50,7 @@ _SIXR_EDITS = (("upper_arm", "geom", 0), ("forearm_link", "body", 0),
 _SHIPPED_GROUPS = {"rr": (0.5, 0.6), "6r": (0.5, 0.4, 0.2)}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _base_spec(name: str) -> mujoco.MjSpec:
     return Arm.builtin(name).spec
 
@@ -218,7 +218,7 @@ def rr_design(weights=STUDY_WEIGHTS, *, points: int = 41, total: float = 1.0,
         values = f(A, grid, dist)
         curves[A] = tuple(float(v) for v in values)
         lo, hi, g_best = bracket(values)
-        l1 = refine(lambda x: f(A, x, dc(x)), lo, hi)
+        l1 = refine(lambda x: f(A, x, dc(x)), lo, hi)  # noqa: B023  (called within this iteration)
         if f(A, l1, dc(l1)) < values.max():  # the grid point is better: keep it
             l1 = float(g_best)
         optima.append(RrOptimum(A=A, L1=l1, f=float(f(A, l1, dc(l1))), distance=dc(l1),

@@ -22,13 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from simthrow.model.arm import Arm
-from simthrow.optimize.solve import problem_for
-from simthrow.optimize.problems import ThrowProblem
+from simthrow.experiments.trials import FEASIBLE_TOL, SUCCESS_TOLERANCE, procedure_number, warm_up
 from simthrow.io import jsonable
+from simthrow.model.arm import Arm
+from simthrow.optimize.problems import ThrowProblem
+from simthrow.optimize.solve import problem_for
 from simthrow.optimize.solvers import DEFAULT_LOCAL, check_local, check_procedure, run_procedure, solve
 from simthrow.parallel import batches, default_jobs, run_tasks, trial_rng
-from simthrow.experiments.trials import FEASIBLE_TOL, SUCCESS_TOLERANCE, procedure_number, warm_up
 
 HIT_TOLERANCE = 1e-3
 """A repetition hits the optimum when within 0.1 % of the best distance found."""

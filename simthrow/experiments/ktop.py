@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from simthrow.experiments.trials import FEASIBLE_TOL, BatchMeasures, measure, procedure_number, run_batch
+from simthrow.io import jsonable
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import problem_for
-from simthrow.io import jsonable
 from simthrow.optimize.solvers import DEFAULT_LOCAL, check_local, check_procedure, solve, solve_local
 from simthrow.parallel import batch_size, batches, default_jobs, run_tasks
-from simthrow.experiments.trials import FEASIBLE_TOL, BatchMeasures, measure, procedure_number, run_batch
 
 STUDY_ACCELS = (10.0, 5.0, 2.5, 1.5, 1.0, 0.75, 0.5)
 """Acceleration limits [rad/s^2] of the study's sweep, the same on every joint."""

@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simthrow.model.arm import Arm
-from simthrow.optimize.solve import problem_for
-from simthrow.optimize.problems import ThrowProblem
-from simthrow.io import jsonable
-from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_procedure, check_local
-from simthrow.parallel import batch_size, batches, default_jobs, run_tasks
 from simthrow.experiments.trials import BatchMeasures, measure, procedure_number, run_batch
+from simthrow.io import jsonable
+from simthrow.model.arm import Arm
+from simthrow.optimize.problems import ThrowProblem
+from simthrow.optimize.solve import problem_for
+from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_local, check_procedure
+from simthrow.parallel import batch_size, batches, default_jobs, run_tasks
 
 STUDY_TRIALS = 1000
 """Trials per procedure in the study."""
@@ -56,7 +56,7 @@ class ProcedureRow:
     average_guess_objective: float = float("nan")
 
     @classmethod
-    def from_measures(cls, procedure: str, m: BatchMeasures) -> "ProcedureRow":
+    def from_measures(cls, procedure: str, m: BatchMeasures) -> ProcedureRow:
         return cls(procedure=procedure, **{k: getattr(m, k) for k in BatchMeasures.__dataclass_fields__})
 
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from simthrow.model.arm import BUILTIN_ARMS, Arm
-from simthrow.io import atomic_write
 from simthrow.experiments import report
 from simthrow.experiments.design import rr_design, sixr_design
 from simthrow.experiments.global_compare import compare_global
 from simthrow.experiments.ktop import STUDY_ACCELS, ktop_sweep
 from simthrow.experiments.pendulum import pendulum_curves
 from simthrow.experiments.rsop import STUDY_TRIALS, rsop_table
+from simthrow.io import atomic_write
+from simthrow.model.arm import BUILTIN_ARMS, Arm
 
 SUITE_JERK = 10.0
 """Jerk limit [rad/s^3] of the jerk-limited KTOP sweep on the results page (not from the study: a

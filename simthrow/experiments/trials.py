@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from simthrow.optimize.problems import ThrowProblem
-from simthrow.optimize.solvers import warm_up, DEFAULT_LOCAL, PROCEDURES, check_procedure, run_procedure
+from simthrow.optimize.solvers import DEFAULT_LOCAL, PROCEDURES, check_procedure, run_procedure, warm_up
 from simthrow.parallel import trial_rng
 
 SUCCESS_TOLERANCE = 0.05

@@ -70,7 +70,7 @@ class Stream:
     def n(self) -> int:
         return self.positions.shape[1]
 
-    def with_commands(self, positions, velocities) -> "Stream":
+    def with_commands(self, positions, velocities) -> Stream:
         """The same grid with other position and velocity commands (e.g. a corrected stream)."""
         return Stream(rate=self.rate, time=self.time, offset=self.offset, positions=positions,
                       velocities=velocities, accelerations=self.accelerations,

@@ -60,7 +60,7 @@ import numpy as np
 from numba import njit
 
 from simthrow.errors import InputError
-from simthrow.flight.balls import Air, Ball, SEA_LEVEL
+from simthrow.flight.balls import SEA_LEVEL, Air, Ball
 from simthrow.flight.base import Landing, LandingGradient
 from simthrow.flight.vacuum import G
 

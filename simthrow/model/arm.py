@@ -199,7 +199,7 @@ class Arm:
         return bool(axes_y and in_plane)
 
     @classmethod
-    def builtin(cls, name: str) -> "Arm":
+    def builtin(cls, name: str) -> Arm:
         """One of the shipped arms, by name ('rr', 'rrr', '6r', or another model in mjcf/)."""
         path = builtin_model_path(name)
         site = BUILTIN_SITE if name in BUILTIN_ARMS else None
@@ -207,7 +207,7 @@ class Arm:
 
     @classmethod
     def from_file(cls, path: str | Path, site: str | None = None, name: str | None = None,
-                  limits_file: str | Path | None = None) -> "Arm":
+                  limits_file: str | Path | None = None) -> Arm:
         """An arm from an MJCF file; limits from the model and its side file (or ``limits_file``)."""
         path = Path(path)
         spec = load_spec(path)
@@ -222,7 +222,7 @@ class Arm:
 
     @classmethod
     def from_spec(cls, spec: mujoco.MjSpec, site: str, name: str = "arm", side: SideLimits | None = None,
-                  path: Path | None = None) -> "Arm":
+                  path: Path | None = None) -> Arm:
         """An arm from an (edited) MjSpec, e.g. a design-study variant."""
         model = compile_spec(spec, f"model {name!r}")
         chain = SerialChain(model, site)

@@ -132,7 +132,7 @@ class Limits:
         """Number of joints."""
         return len(self.q_min)
 
-    def with_(self, **changes) -> "Limits":
+    def with_(self, **changes) -> Limits:
         """A copy with some fields replaced (scalars broadcast to every joint)."""
         return replace(self, **changes)
 
@@ -165,7 +165,7 @@ class LimitOverrides:
             check_plausible(name, value)
 
     @staticmethod
-    def scaled(factor: float, base: "Limits") -> "LimitOverrides":
+    def scaled(factor: float, base: Limits) -> LimitOverrides:
         """Overrides that give the resolved limits ``base`` with its acceleration and jerk limits scaled
         by ``factor`` (and ``base`` itself at factor 1)."""
         return LimitOverrides(velocity=tuple(base.velocity), accel=tuple(base.accel * factor),
@@ -175,8 +175,8 @@ class LimitOverrides:
 PURPOSES = ("rsop", "ktop", "trajectory")
 
 
-def resolve_limits(model_limits: "Limits", overrides: LimitOverrides = LimitOverrides(), *,
-                   purpose: str = "rsop") -> "Limits":
+def resolve_limits(model_limits: Limits, overrides: LimitOverrides = LimitOverrides(), *,
+                   purpose: str = "rsop") -> Limits:
     """The limits a problem or a planned throw uses: the model's, the user's overrides on top (see the
     module docstring). purpose: "rsop" (positions and speeds only), "ktop" (an acceleration limit is
     required, no defaults) or "trajectory" (defaults :data:`DEFAULT_ACCEL`, :data:`DEFAULT_JERK`).

@@ -143,7 +143,7 @@ class Fluid:
         object.__setattr__(self, "arm", bool(self.arm))
 
     @classmethod
-    def of(cls, value) -> "Fluid | None":
+    def of(cls, value) -> Fluid | None:
         """A Fluid from a Fluid, None, or a tuple (density, viscosity[, coefs[, arm]])."""
         if value is None or isinstance(value, Fluid):
             return value

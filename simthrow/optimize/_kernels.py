@@ -15,6 +15,7 @@ from numba import njit
 
 from simthrow.flight import drag as _drag
 
+
 @njit(cache=True, fastmath=False)
 def _release_state(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot):
     """p (3,), v (3,), J (3, n), dv/dq (3, n) of one state, as SerialChain.state computes them."""

@@ -274,13 +274,13 @@ def qp_dual(Ginv, a, C, b, rownorm):
                 for i in range(nv):
                     z[i] -= rk * row[i]
             t1 = np.inf
-            l = -1
+            l = -1  # noqa: E741  (l: the blocking constraint, as in Goldfarb and Idnani)
             for k in range(q):
                 if r[k] > 0.0:
                     t = u[k] / r[k]
                     if t < t1:
                         t1 = t
-                        l = k
+                        l = k  # noqa: E741
             zn = _dot(z, npl)
             if q >= nv or zn <= 1e-13 * nGn:
                 t2 = np.inf
@@ -360,7 +360,7 @@ def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol, jump_resta
     status = MAXITER
     nev = 1
     it = 0
-    for it in range(1, maxiter + 1):
+    for it in range(1, maxiter + 1):  # noqa: B007  (it is returned: the iteration count)
         # QP data: variables d (nx) [and delta], rows: lower bounds, upper bounds, constraints [, delta]
         elastic = _violation(c) > 0.0
         nv = nx + 1 if elastic else nx
@@ -472,7 +472,7 @@ def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol, jump_resta
         f, g, c, J = fn, gn, cn, Jn
         F = -f
         gF = -g
-        lam = lam_new
+        lam = lam_new  # noqa: F841  (the multipliers of the accepted point, kept beside x, f, g for reading)
         if jump_restart and h1 > 0.1 * h3:  # a step taken without sufficient decrease (across the
             B = np.eye(nx)  # jump of Eq. 12): its curvature is meaningless, restart from the identity
             fresh = True

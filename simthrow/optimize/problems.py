@@ -24,14 +24,14 @@ from enum import StrEnum
 
 import numpy as np
 
-from simthrow.optimize import _kernels
+from simthrow.errors import InputError, LimitError
 from simthrow.flight import vacuum as ballistics
 from simthrow.flight.base import FlightModel
 from simthrow.flight.drag import DragFlight
 from simthrow.flight.vacuum import VACUUM, VacuumFlight
-from simthrow.errors import InputError, LimitError
 from simthrow.model.kinematics import SerialChain
 from simthrow.model.limits import Limits, displacement, displacement_and_derivative, max_speed_for_displacement
+from simthrow.optimize import _kernels
 
 
 class ProblemKind(StrEnum):
@@ -91,7 +91,7 @@ class ThrowProblem:
     def n(self) -> int:
         return self.chain.n
 
-    def variant(self, **changes) -> "ThrowProblem":
+    def variant(self, **changes) -> ThrowProblem:
         """The same problem with another objective, constraint set or limits."""
         fields = dict(chain=self.chain, limits=self.limits, kind=self.kind, objective=self.objective,
                       reach_constraint=self.reach_constraint, flight=self.flight)

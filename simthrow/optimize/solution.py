@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 
-
 from simthrow.io import jsonable, to_json
 from simthrow.model.limits import Limits
 

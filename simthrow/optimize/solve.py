@@ -16,7 +16,6 @@ from simthrow.optimize.problems import ProblemKind, ThrowProblem
 from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solvers import DEFAULT_LOCAL, LocalResult, check_procedure, run_procedure, solve
 
-
 AIR_STARTS = 24
 """Local solves of the multi-start default in air (12 in vacuum): drag splits the 6R's KTOP optimum
 into nearby local maxima (0.05 mm apart at accel 1 rad/s^2) that 12 starts do not always all reach;

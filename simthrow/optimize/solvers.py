@@ -15,8 +15,8 @@ import numpy as np
 from scipy.optimize import minimize
 
 from simthrow.errors import InputError
-from simthrow.optimize import _sqp
 from simthrow.model.limits import max_speed_for_displacement
+from simthrow.optimize import _sqp
 from simthrow.optimize.problems import Objective, ThrowProblem
 
 # (objective, reach constraint Eq. 13, guess strategy, population size)

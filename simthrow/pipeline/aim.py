@@ -37,7 +37,7 @@ from simthrow.errors import InputError, SimthrowError
 from simthrow.io import jsonable
 from simthrow.model.arm import Arm
 from simthrow.model.limits import resolve_limits
-from simthrow.optimize.aim import AimCriterion, AimResult, Aimer, OutOfReachError, aimed_solution
+from simthrow.optimize.aim import AimCriterion, Aimer, AimResult, OutOfReachError, aimed_solution
 from simthrow.optimize.problems import ProblemKind, ThrowProblem
 from simthrow.pipeline.config import ThrowConfig
 from simthrow.pipeline.throw import ValidationReport, plan, run
@@ -221,7 +221,7 @@ class _PortableArm:
     spec_xml: str | None
 
     @classmethod
-    def of(cls, arm: Arm) -> "_PortableArm":
+    def of(cls, arm: Arm) -> _PortableArm:
         return cls(dataclasses.replace(arm, spec=None), None if arm.spec is None else arm.spec.to_xml())
 
     def get(self) -> Arm:

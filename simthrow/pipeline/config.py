@@ -138,6 +138,6 @@ class ThrowConfig:
         elif self.ball is None:
             object.__setattr__(self, "ball", POINT)
 
-    def with_(self, **changes) -> "ThrowConfig":
+    def with_(self, **changes) -> ThrowConfig:
         """A copy with some fields replaced (checked again)."""
         return replace(self, **changes)

@@ -145,10 +145,11 @@ def reach(arm: Arm, config: ThrowConfig = ThrowConfig(), *, azimuths: int = DEFA
 def reach_plot(rm: ReachMap) -> bytes:
     """PNG: the reach boundary and, where computed, the timing sensitivity of the robust and of the
     default throw at the map targets (colour, m/s)."""
+    import io
+
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
-    import io
 
     have_map = len(rm.map_targets) > 0
     fig = Figure(figsize=(11.0 if have_map else 6.0, 5.0), dpi=100, layout="constrained")

@@ -59,15 +59,20 @@ import mujoco
 import numpy as np
 
 from simthrow.errors import InputError, SimulationError
-from simthrow.parallel import batch_size, batches, default_jobs, run_tasks, trial_rng
 from simthrow.flight.base import FlightModel
 from simthrow.flight.vacuum import VACUUM
 from simthrow.io import atomic_write, jsonable
 from simthrow.model.arm import Arm
 from simthrow.model.scene import build_scene
-from simthrow.simulate.release import (ReleaseSensitivity, ReleaseTiming, ball_flight_model,
-                                       held_ball_state, trajectory_sensitivity)
+from simthrow.parallel import batch_size, batches, default_jobs, run_tasks, trial_rng
 from simthrow.simulate.crossing import hermite_crossing
+from simthrow.simulate.release import (
+    ReleaseSensitivity,
+    ReleaseTiming,
+    ball_flight_model,
+    held_ball_state,
+    trajectory_sensitivity,
+)
 from simthrow.simulate.rollout import Rollout, simulate
 
 FLIGHTS = ("mujoco", "model")

@@ -40,8 +40,8 @@ import mujoco
 import numpy as np
 
 from simthrow.errors import InfeasibleError, ModelError, SimulationError
-from simthrow.flight import vacuum as ballistics
 from simthrow.flight import POINT, DragFlight, FlightModel, mujoco_fluid
+from simthrow.flight import vacuum as ballistics
 from simthrow.io import jsonable
 from simthrow.model.arm import Arm
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK, LimitOverrides, Limits, resolve_limits
@@ -50,8 +50,15 @@ from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline.config import ThrowConfig, VideoOptions
 from simthrow.pipeline.torque_feasible import TorqueFeasibleThrow, farthest_torque_feasible
-from simthrow.render.video import RenderInfo, check_camera, check_video_options, check_video_path, check_workers, render_throw
 from simthrow.render.overlay import summary_lines
+from simthrow.render.video import (
+    RenderInfo,
+    check_camera,
+    check_video_options,
+    check_video_path,
+    check_workers,
+    render_throw,
+)
 from simthrow.simulate.control import learn_stream, with_motors
 from simthrow.simulate.dynamics import TorqueReport, rollout_torques, summarise
 from simthrow.simulate.release import ReleaseEvent

@@ -45,11 +45,11 @@ from simthrow.errors import RenderError, SimthrowError
 from simthrow.io import jsonable, publish, to_json
 from simthrow.render.camera import CameraView, fit_camera
 from simthrow.render.frames import (
+    PARALLEL,
     PLANNED_RGBA,
     SIMULATED_RGBA,
     TARGET_RGBA,
     TRAIL_RGBA,
-    PARALLEL,
     FrameSet,
     FrameSource,
     default_workers,

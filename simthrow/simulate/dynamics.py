@@ -92,7 +92,7 @@ class InverseDynamics:
         self._jac = (np.zeros((3, model.nv)), np.zeros((3, model.nv)))
 
     @classmethod
-    def for_arm(cls, arm: Arm) -> "InverseDynamics":
+    def for_arm(cls, arm: Arm) -> InverseDynamics:
         """Inverse dynamics of the arm's throwing scene at its own timestep
         (:func:`simthrow.model.scene.build_scene`)."""
         return cls(build_scene(arm))

@@ -79,13 +79,13 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from simthrow.errors import InputError, ModelError, SimthrowError, SimulationError
 from simthrow.model.arm import Arm
+from simthrow.model.motors import chain_motors, torque_limits
+from simthrow.model.rotations import quat_to_mat
+from simthrow.model.scene import INTEGRATORS, BallScene, ThrowScene, build_scene  # noqa: F401 (INTEGRATORS: re-exported)
 from simthrow.simulate.crossing import hermite_crossing
 from simthrow.simulate.dynamics import InverseDynamics
-from simthrow.errors import InputError, ModelError, SimthrowError, SimulationError
-from simthrow.model.rotations import quat_to_mat
-from simthrow.model.motors import chain_motors, torque_limits
-from simthrow.model.scene import INTEGRATORS, BallScene, ThrowScene, build_scene  # noqa: F401 (INTEGRATORS: re-exported)
 from simthrow.trajectory.throw import ThrowTrajectory
 
 _RESIDUAL_TOL = 1e-9  # [m, rad] weld residual allowed at the start (the ball is placed in the grip)

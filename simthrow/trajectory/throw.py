@@ -54,7 +54,8 @@ import numpy as np
 
 from simthrow.errors import LimitError, SimthrowError
 from simthrow.model.limits import Limits, displacement
-from simthrow.trajectory._ruckig import VMAX_SLACK as _VMAX_SLACK, velocity_profile
+from simthrow.trajectory._ruckig import VMAX_SLACK as _VMAX_SLACK
+from simthrow.trajectory._ruckig import velocity_profile
 
 _CLIP_TOL = 1e-9  # [rad] start/end pose excursions beyond a position bound that count as rounding
 
@@ -124,7 +125,10 @@ class ThrowTrajectory:
         scalar = t_arr.ndim == 0
         ts = t_arr.reshape(-1)
         m, n = ts.size, self.n
-        q = np.empty((m, n)); qd = np.empty((m, n)); qdd = np.empty((m, n)); jk = np.empty((m, n))
+        q = np.empty((m, n))
+        qd = np.empty((m, n))
+        qdd = np.empty((m, n))
+        jk = np.empty((m, n))
         for i in range(n):
             idx = np.searchsorted(self._t0[i], ts, side="right") - 1
             np.clip(idx, 0, None, out=idx)
@@ -262,7 +266,8 @@ def plan_throw(q_release, qdot_release, limits: Limits) -> ThrowTrajectory:
     for i in range(n):
         if v_r[i] == 0.0:
             empty = tuple(np.empty(0) for _ in range(5))
-            seg1.append(empty); seg2.append(empty)
+            seg1.append(empty)
+            seg2.append(empty)
             continue
         seg1.append(velocity_profile(0.0, v_r[i], vmax[i], amax[i], jmax[i], q_start[i])[1])
         seg2.append(velocity_profile(v_r[i], 0.0, vmax[i], amax[i], jmax[i], q_r[i])[1])
