@@ -35,6 +35,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -223,7 +224,7 @@ class ValidationReport:
 
     def to_dict(self) -> dict:
         r = self.rollout
-        out = {
+        out: dict[str, Any] = {
             "arm": self.arm,
             "passed": self.passed,
             "tolerance": self.tolerance,
@@ -253,7 +254,7 @@ class ValidationReport:
             out["controller"] = self.controller
         if self.notes:
             out["notes"] = list(self.notes)
-        if self.in_air:
+        if isinstance(self.flight, DragFlight):  # self.in_air
             out["ball"] = self.flight.ball.to_dict()
             out["air"] = self.flight.air.to_dict()
             out["flight"] = self.flight.name
@@ -336,8 +337,9 @@ def scene_for(arm: Arm, config: ThrowConfig, *, arm_in_air: bool = False) -> Thr
     if config.ball == POINT and not in_air:
         return build_scene(arm, timestep=config.timestep, integrator=config.integrator)
     ball = config.ball
+    assert ball is not None  # ThrowConfig takes the drag model's ball when none is given
     fluid = None
-    if in_air:
+    if isinstance(config.flight, DragFlight):  # in_air
         fl = mujoco_fluid(config.flight.ball, config.flight.air, config.flight.magnus)
         fluid = Fluid(fl["density"], fl["viscosity"], fl["fluidcoef"], arm=arm_in_air)
     return build_scene(arm, timestep=config.timestep, integrator=config.integrator, ball_radius=ball.radius,
@@ -377,7 +379,7 @@ def plan(arm: Arm, config: ThrowConfig = ThrowConfig(), *, solution: ThrowSoluti
             solution, trajectory = search.solution, search.trajectory
             timings["torque search"] = time.perf_counter() - t0
         else:
-            air = {"flight": config.flight} if isinstance(config.flight, DragFlight) else {}
+            air: dict[str, Any] = {"flight": config.flight} if isinstance(config.flight, DragFlight) else {}
             solution = optimize(arm, "ktop", limits=LimitOverrides.scaled(1.0, limits), seed=config.seed, **air)
             trajectory = None
             timings["optimize"] = time.perf_counter() - t0
@@ -412,6 +414,7 @@ def verdict_of(landing_error: float, margins: LimitMargins, torques: TorqueRepor
               "worst margin of the planned trajectory to its position, velocity, acceleration and jerk limits"),
     ]
     if config.torque_feasible and torques.torque_limit is not None:
+        assert torques.worst_ratio is not None  # set whenever a joint has a torque limit
         checks.append(Check("torque_ratio", torques.worst_ratio, 1.0, "x limit", bool(torques.within_limits),
                             "largest simulated motor torque over the actuator's limit"))
     return Verdict(tuple(checks))
@@ -442,9 +445,10 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     solution = planned.solution
     t0 = time.perf_counter()
     event = config.release.draw(planned.trajectory.release_time, config.seed)
-    kwargs = dict(scene=scene, gains=config.gains, release_offset=release_offset,
+    kwargs: dict[str, Any] = dict(scene=scene, gains=config.gains, release_offset=release_offset,
                   release_time=None if config.release.ideal else event.actual_release_time)
     control, learned = config.controller, None
+    rollout: Rollout
     if control is not None and control.correction == "learn":
         learned = learn_stream(arm, planned.trajectory, control, solution.landing, iterations=control.iterations, **kwargs)
         rollout = learned.rollout
@@ -476,7 +480,7 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     landing_error = float(np.linalg.norm(landing - planned_landing))
     if control is None:
         torques = rollout_torques(arm, rollout)
-        controller = {"name": "computed-torque"}
+        controller: dict[str, Any] = {"name": "computed-torque"}
     else:
         torques = summarise(arm, rollout.times, rollout.joint_torque, rollout.qd)  # applied (servo-clipped)
         moving = (rollout.times >= 0.0) & (rollout.times <= rollout.release_time)

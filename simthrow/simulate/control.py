@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -49,6 +50,9 @@ import numpy as np
 from simthrow.errors import InputError, ModelError
 from simthrow.export.stream import Stream, check_rate
 from simthrow.model.motors import joint_actuators
+
+if TYPE_CHECKING:  # rollout imports this module at run time
+    from simthrow.simulate.rollout import Rollout
 
 INTERPOLATIONS = ("hold", "linear")
 """How the servo's set-point goes from one stream sample to the next."""
@@ -264,7 +268,7 @@ class LearnedStream:
     ``release_errors`` [rad]: max |q - q_R| at the release of each."""
 
     stream: Stream
-    rollout: object
+    rollout: Rollout
     misses: tuple
     release_errors: tuple
 
