@@ -6,6 +6,8 @@ Plots are drawn with matplotlib's object API on an Agg canvas (no pyplot, no dis
 
 from __future__ import annotations
 
+from typing import Any
+
 import csv
 import io
 import math
@@ -335,7 +337,7 @@ def write_ktop_sweeps(out_dir, sweeps) -> list:
     written = []
     for s in sweeps:
         written += write_record(out_dir, _sweep_stem(s), s, ktop_sweep_rows(s))
-    by_arm = {}
+    by_arm: dict[str, list[Any]] = {}
     for s in sweeps:
         by_arm.setdefault(s.arm, []).append(s)
     for arm, group in by_arm.items():
@@ -416,7 +418,7 @@ def results_page(out_dir: Path, page: Path, *, rsop=(), sweeps=(), rr=None, sixr
                   "Guesses are Opt9's (best of 100 random states that satisfy the Eq. 16 constraints). "
                   "*RSOP guess* is one local KTOP solve started from the RSOP optimum. Trials ending "
                   "outside the limits count as distance 0.", ""]
-        by_arm = {}
+        by_arm: dict[str, list[Any]] = {}
         for sw in sweeps:
             by_arm.setdefault(sw.arm, []).append(sw)
         for arm, group in by_arm.items():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from pathlib import Path
 
 from simthrow.experiments import report
@@ -31,7 +33,7 @@ def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int 
     Returns the records by experiment. local: the local solver of the procedure trials, the KTOP
     sweeps and the comparison ("sqp" or "slsqp"; the design studies use the default solve)."""
     out_dir = report.prepare_out_dir(out_dir)
-    kw = dict(seed=seed, jobs=jobs, backend=backend, scheduler=scheduler, progress=progress)
+    kw: dict[str, Any] = dict(seed=seed, jobs=jobs, backend=backend, scheduler=scheduler, progress=progress)
     built = [Arm.builtin(a) for a in arms]
     tables = [rsop_table(a, trials=trials, local=local, **kw) for a in built]
     for t in tables:

@@ -26,6 +26,8 @@ float64 values. Files are written atomically (:func:`simthrow.io.atomic_write`).
 
 from __future__ import annotations
 
+from typing import Any
+
 import csv
 import io
 import json
@@ -199,7 +201,7 @@ def _yaml_text(export: ExportedThrow) -> str:
 def _npz_bytes(export: ExportedThrow) -> bytes:
     s = export.stream
     lim = export.limits
-    arrays = {"arm": np.array(export.arm), "joint_names": np.array(export.joint_names), "rate": np.array(s.rate),
+    arrays: dict[str, Any] = {"arm": np.array(export.arm), "joint_names": np.array(export.joint_names), "rate": np.array(s.rate),
               "time": s.time, "positions": s.positions, "velocities": s.velocities,
               "accelerations": s.accelerations, "release_time": np.array(export.release_time),
               "command_time": np.array(export.command_time), "release_index": np.array(s.release_index),
@@ -300,7 +302,7 @@ def _read_csv(path: Path) -> LoadedThrow:
 def _read_yaml(path: Path) -> LoadedThrow:
     """Read the YAML this module writes (its own line format; not a general YAML parser)."""
     names, pos, vel, acc, stamp = None, [], [], [], []
-    meta = {}
+    meta: dict[str, Any] = {}
     for line in path.read_text().splitlines():
         text = line.strip()
         if text.startswith("# rate"):
@@ -324,6 +326,8 @@ def _read_yaml(path: Path) -> LoadedThrow:
         elif text.startswith("time_from_start:"):
             sec = re.search(r"\bsec:\s*(\d+)", text)
             nsec = re.search(r"\bnanosec:\s*(\d+)", text)
+            if sec is None or nsec is None:
+                raise InputError(f"{str(path)!r}: a time_from_start line without sec and nanosec")
             stamp.append(10 ** 9 * int(sec.group(1)) + int(nsec.group(1)))
     if names is None or not pos:
         raise InputError(f"{str(path)!r} has no joint_names or points")

@@ -14,6 +14,8 @@ a limit side file ``<model>.limits.toml`` next to the model may give (or overrid
 
 from __future__ import annotations
 
+from typing import Any
+
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -117,7 +119,7 @@ def read_side_file(path: str | Path) -> SideLimits:
     joints = data.get("joints", {})
     if not isinstance(joints, dict):
         raise LimitError(f"limit file {str(path)!r}: [joints] must be a table of joint names")
-    out = {"velocity": {}, "accel": {}, "jerk": {}}
+    out: dict[str, dict[str, Any]] = {"velocity": {}, "accel": {}, "jerk": {}}
     for jname, table in joints.items():
         if not isinstance(table, dict):
             raise LimitError(f"limit file {str(path)!r}: joints.{jname} must be a table")

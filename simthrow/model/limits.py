@@ -28,7 +28,9 @@ limit ``j`` [rad/s^3], acceleration back to zero at release.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -150,9 +152,9 @@ class LimitOverrides:
     or one value per joint. velocity [rad/s], accel [rad/s^2], jerk [rad/s^3]; ``jerk=False`` removes
     the jerk limit (an acceleration-limited throw)."""
 
-    velocity: object = None
-    accel: object = None
-    jerk: object = None
+    velocity: float | Sequence[float] | np.ndarray | None = None
+    accel: float | Sequence[float] | np.ndarray | None = None
+    jerk: float | Sequence[float] | np.ndarray | bool | None = None
 
     def __post_init__(self):
         for name in ("velocity", "accel", "jerk"):
@@ -168,6 +170,7 @@ class LimitOverrides:
     def scaled(factor: float, base: Limits) -> LimitOverrides:
         """Overrides that give the resolved limits ``base`` with its acceleration and jerk limits scaled
         by ``factor`` (and ``base`` itself at factor 1)."""
+        assert base.accel is not None  # resolved trajectory limits always carry an acceleration limit
         return LimitOverrides(velocity=tuple(base.velocity), accel=tuple(base.accel * factor),
                               jerk=False if base.jerk is None else tuple(base.jerk * factor))
 
@@ -184,6 +187,10 @@ def resolve_limits(model_limits: Limits, overrides: LimitOverrides = LimitOverri
     if purpose not in PURPOSES:
         raise ValueError(f"unknown purpose {purpose!r}")
     ov = overrides
+    # Each an override (a number or per-joint values) or the model's array: Limits makes them arrays.
+    velocity: Any
+    accel: Any
+    jerk: Any
     if ov.velocity is not None:
         velocity = ov.velocity
     elif model_limits.velocity is None:

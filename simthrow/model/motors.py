@@ -16,6 +16,8 @@ joint torque is ``gear * gainprm * ctrl`` [N m]. This module is the one place th
 
 from __future__ import annotations
 
+from typing import Any
+
 from dataclasses import dataclass
 
 import mujoco
@@ -65,7 +67,9 @@ class ChainMotors:
 
 def chain_motors(model: mujoco.MjModel, chain: SerialChain) -> ChainMotors:
     """The one motor on each chain joint (see the module docstring); ModelError otherwise."""
-    ids, gear, gainprm = [], [], []
+    ids: Any = []  # lists while collecting, arrays below
+    gear: Any = []
+    gainprm: Any = []
     for j, motors in zip(chain.joint_ids, joint_actuators(model, chain)):
         jname = model.joint(int(j)).name or f"#{int(j)}"
         if len(motors) != 1:

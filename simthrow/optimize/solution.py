@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import dataclasses
 
 from simthrow.io import jsonable, to_json
@@ -61,7 +63,7 @@ class ThrowSolution:
         return None if self.limits.jerk is None else tuple(float(x) for x in self.limits.jerk)
 
     def to_dict(self) -> dict:
-        out = {}
+        out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             if f.name == "limits":
                 out.update(q_min=self.q_min, q_max=self.q_max, velocity=self.velocity, qdot_max=self.velocity,

@@ -81,7 +81,7 @@ class Overlay:
             legend = []
             self.legend_row = 0
         self.left, self.legend = left, list(legend)
-        self._layer = None
+        self._layer: tuple[int, np.ndarray | None, np.ndarray | None] | None = None
 
     @property
     def rows(self) -> int:
@@ -99,7 +99,7 @@ class Overlay:
         draw.text(xy, line, font=self.font, fill=(255, 255, 255, 255), stroke_width=self.stroke,
                   stroke_fill=(0, 0, 0, 255))
 
-    def _fixed_layer(self):
+    def _fixed_layer(self) -> tuple[int, np.ndarray | None, np.ndarray | None]:
         """(rows, rgb premultiplied (rows, width, 3), alpha (rows, width, 1)) of the fixed text."""
         from PIL import Image, ImageDraw
 

@@ -74,6 +74,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+from typing import Any
 from dataclasses import dataclass, field
 
 import mujoco
@@ -341,8 +342,14 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None 
     kp, kd = gains.kp, gains.kd
     gravity = model.opt.gravity.copy()
     in_air = model.opt.density > 0 or model.opt.viscosity > 0  # MuJoCo's fluid forces act on the ball
-    ball_release = site_release = landing = joint_release = t_release = z_prev = None
-    flight_start = None  # (trajectory time, ball centre position, velocity) at the start of the free step
+    # Set by let_go below, a closure whose assignments mypy cannot follow: hence Any, not Optional.
+    ball_release: Any = None
+    site_release: Any = None
+    landing: Any = None
+    joint_release: Any = None
+    t_release: float | None = None
+    z_prev: Any = None
+    flight_start: Any = None  # (trajectory time, ball centre position, velocity) at the start of the free step
     q_rel = np.asarray(trajectory.q_release, dtype=float)
     qd_rel = np.asarray(trajectory.qdot_release, dtype=float)
     qd_rel2 = float(qd_rel @ qd_rel)
