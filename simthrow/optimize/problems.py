@@ -19,6 +19,8 @@ The Eq. 13 reach constraint stays the vacuum one (necessary in air: drag only lo
 
 from __future__ import annotations
 
+from typing import Any
+
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -93,7 +95,7 @@ class ThrowProblem:
 
     def variant(self, **changes) -> ThrowProblem:
         """The same problem with another objective, constraint set or limits."""
-        fields = dict(chain=self.chain, limits=self.limits, kind=self.kind, objective=self.objective,
+        fields: dict[str, Any] = dict(chain=self.chain, limits=self.limits, kind=self.kind, objective=self.objective,
                       reach_constraint=self.reach_constraint, flight=self.flight)
         fields.update(changes)
         return ThrowProblem(**fields)

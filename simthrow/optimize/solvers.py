@@ -9,6 +9,8 @@ computed with (kept bit for bit: the same guesses, the same calls).
 
 from __future__ import annotations
 
+from typing import Any
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,9 +140,9 @@ def solve_local(problem: ThrowProblem, x0, *, local: str = DEFAULT_LOCAL, maxite
         f, g = problem.value_and_gradient_one(x)
         return -f, -g
 
-    constraints = ()
+    constraints: tuple[dict[str, Any], ...] = ()
     if problem.has_constraints:
-        ccache = {}
+        ccache: dict[str, Any] = {}
 
         def cons(x):
             key = x.tobytes()

@@ -46,6 +46,8 @@ llvmpipe, whose thread count is fixed when its first EGL context is made.
 
 from __future__ import annotations
 
+from typing import Any
+
 import math
 import os
 import pickle
@@ -194,7 +196,7 @@ class FramePainter:
         self.model = model
         self.data = mujoco.MjData(model)
         self.renderer = mujoco.Renderer(model, height, width)
-        self._frames = None
+        self._frames: FrameSet | None = None
 
     def _use(self, frames: FrameSet) -> None:
         if frames is not self._frames:
@@ -263,9 +265,9 @@ class FrameSource:
         self.workers = max(1, int(workers))
         self.parallel = parallel
         self.local = (bool(local) and parallel == "processes") or self.workers == 1
-        self._painter = None
-        self._procs = []
-        self._senders = []
+        self._painter: FramePainter | None = None
+        self._procs: list[Any] = []
+        self._senders: list[Any] = []
         self._threads = []
         self._used = False
         if self.workers > 1 and parallel == "threads":
@@ -298,6 +300,7 @@ class FrameSource:
             for k in range(frames.frames):
                 if source[k] == k:
                     last = self._threads[lane[k]].take()
+                assert last is not None  # frame 0 is always drawn (source[0] == 0)
                 yield last
             return
         offset = 1 if self.local else 0
@@ -311,6 +314,7 @@ class FrameSource:
         def draw(k: int) -> np.ndarray:
             if self.local and lane[k] == 0:
                 try:
+                    assert self._painter is not None  # made above for a local lane
                     return self._painter.draw(frames, k)
                 except Exception as exc:
                     raise RenderError(_failure(exc)) from exc
@@ -320,6 +324,7 @@ class FrameSource:
         for k in range(frames.frames):
             if source[k] == k:
                 last = draw(k)
+            assert last is not None  # frame 0 is always drawn (source[0] == 0)
             yield last
 
     def close(self) -> None:
@@ -409,8 +414,8 @@ class _ThreadLane(threading.Thread):
     def __init__(self, model, width: int, height: int):
         super().__init__(daemon=True)
         self.model, self.width, self.height = model, width, height
-        self.jobs = queue.SimpleQueue()
-        self.out = queue.Queue(maxsize=2)
+        self.jobs: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self.out: queue.Queue[Any] = queue.Queue(maxsize=2)
         self._halt = threading.Event()
         self.start()
 

@@ -129,6 +129,7 @@ class Overlay:
         rows, rgb, alpha = self._layer
         frame = np.array(frame, copy=True)
         if rows:
+            assert rgb is not None and alpha is not None  # drawn whenever there are rows
             top = frame[:rows].astype(np.float32)
             frame[:rows] = np.clip(top * (1.0 - alpha) + rgb, 0, 255).astype(np.uint8)
         image = Image.fromarray(frame)
