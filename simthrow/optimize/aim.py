@@ -82,6 +82,8 @@ are +x and -x.
 
 from __future__ import annotations
 
+from typing import Any
+
 import math
 import time
 from dataclasses import dataclass
@@ -284,7 +286,7 @@ def release_landing(chain, flight: FlightModel, x) -> ReleaseLanding:
     """Landing point, its exact gradient and its timing rate for one state x (2n,) of ``chain``."""
     x = np.asarray(x, dtype=float)
     n = x.shape[0] // 2
-    p, v, J, dv, w, dw, A = _release_kinematics(*chain.arrays, x[:n], x[n:])
+    p, v, J, dv, w, dw, A = _release_kinematics(*chain.arrays, x[:n], x[n:])  # type: ignore[call-arg]  # numba's Dispatcher hides the signature
     lg = flight.landing_gradient(p, v, w)
     d_dq = lg.d_dp @ J + lg.d_dv @ dv + lg.d_dw @ dw
     d_dqdot = lg.d_dv @ J + lg.d_dw @ A
@@ -351,7 +353,8 @@ class RayReach:
         return self.greatest is not None
 
     def contains(self, distance: float, tol: float = 1e-6) -> bool:
-        return self.reachable and self.least - tol <= distance <= self.greatest + tol
+        return (self.least is not None and self.greatest is not None  # self.reachable
+                and self.least - tol <= distance <= self.greatest + tol)
 
     def to_dict(self) -> dict:
         return {"azimuth": self.azimuth, "azimuth_deg": math.degrees(self.azimuth),
@@ -510,6 +513,7 @@ class Aimer:
         if not self.yaw:
             return X, L
         lim = self.problem.limits
+        assert lim.accel is not None  # aiming plans trajectories: KTOP limits
         dq1 = displacement(X[:, self.n], lim.accel[0], None if lim.jerk is None else lim.jerk[0])
         lo, hi = lim.q_min[0] + dq1, lim.q_max[0] - dq1
         turn = _wrap(azimuth - np.arctan2(L[:, 1], L[:, 0]))
@@ -542,7 +546,7 @@ class Aimer:
         size = 2 * n + (1 if duration else 0)
         has_jerk = lim.jerk is not None
         jerk = lim.jerk if has_jerk else np.ones(n)
-        cache = {}
+        cache: dict[Any, Any] = {}
 
         def evaluate(y):
             key = y.tobytes()
@@ -656,8 +660,8 @@ class Aimer:
             reach = self.ray_reach(math.atan2(target[1], target[0]))
             if reach.contains(float(np.hypot(*target))):
                 # the ray's extreme throws bracket the target: start from them
-                for g in (reach.greatest_x, reach.least_x):
-                    x, it = self._solve_one(np.array(g), target, criterion)
+                for gx in (reach.greatest_x, reach.least_x):
+                    x, it = self._solve_one(np.array(gx), target, criterion)
                     tried += 1
                     hit, miss, value = self._judge(x, target, criterion)
                     if hit and (best is None or value < best[2]):
@@ -711,6 +715,7 @@ class Aimer:
             return RayReach(azimuth, None, None)
         great = great or least
         least = least or great
+        assert great is not None and least is not None  # not both None (returned above)
         if least[0] > great[0]:
             least, great = great, least
         return RayReach(azimuth, least[0], great[0], tuple(least[1]), tuple(great[1]))

@@ -39,7 +39,7 @@ class AirComparison:
     air: ThrowSolution
     vacuum: ThrowSolution
     vacuum_in_air: float
-    vacuum_in_air_landing: tuple
+    vacuum_in_air_landing: tuple | None
 
     @property
     def gain(self) -> float:

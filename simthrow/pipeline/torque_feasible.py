@@ -68,6 +68,7 @@ def farthest_torque_feasible(arm: Arm, base: Limits, seed: int = 0, *,
         sol = optimize(arm, "ktop", limits=LimitOverrides.scaled(s, base), seed=seed, **kw)
         traj = plan_throw(sol.q, sol.qdot, sol.limits)
         tq = trajectory_torques(arm, traj, inverse=inverse)
+        assert tq.worst_ratio is not None  # the arm has torque limits (checked above)
         tried.append((float(s), tq.worst_ratio, sol.distance))
         return sol, traj, tq, tq.worst_ratio <= 1.0 - headroom
 

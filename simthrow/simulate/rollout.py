@@ -74,7 +74,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from typing import Any
+from typing import Any, TYPE_CHECKING
 from dataclasses import dataclass, field
 
 import mujoco
@@ -88,6 +88,9 @@ from simthrow.model.scene import INTEGRATORS, BallScene, ThrowScene, build_scene
 from simthrow.simulate.crossing import hermite_crossing
 from simthrow.simulate.dynamics import InverseDynamics
 from simthrow.trajectory.throw import ThrowTrajectory
+
+if TYPE_CHECKING:  # the export stage imports this module at run time
+    from simthrow.export.stream import SampledTrajectory
 
 _RESIDUAL_TOL = 1e-9  # [m, rad] weld residual allowed at the start (the ball is placed in the grip)
 
@@ -230,7 +233,7 @@ step, step-average acceleration) or "start" (reference state and acceleration at
 naive zero-order hold; kept to measure the difference, see docs/validation.md)."""
 
 
-def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None = None,
+def simulate(arm: Arm, trajectory: ThrowTrajectory | SampledTrajectory, *, scene: ThrowScene | None = None,
              timestep: float | None = None, integrator: str | None = None, release_offset: int = 0,
              gains: Gains = Gains(), feedforward: str = "midpoint", settle: float = 0.05,
              max_flight: float = 10.0, release_time: float | None = None, controller=None, stream=None,
