@@ -15,6 +15,7 @@ from simthrow.cli.common import (
 )
 from simthrow.cli.robot import add_controller_options, add_release_options, controller_from_args, release_from_args
 from simthrow.cli.video import add_video_options, video_options
+from simthrow.flight import DragFlight
 from simthrow.io import to_json
 from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.pipeline import DEFAULT_TOLERANCE, ThrowConfig, ValidationReport, run
@@ -86,7 +87,7 @@ def summary(report: ValidationReport) -> str:
         f"(position {_norm(d.ball_position_error) * 1e6:.3f} um, velocity {_norm(d.ball_velocity_error) * mm:.4f} mm/s)",
         f"    flight            {_norm(d.flight_shift) * mm:.2e} mm",
     ]
-    if report.in_air:
+    if isinstance(report.flight, DragFlight):  # report.in_air
         fl, w = report.flight, report.release_angular_velocity
         lines[1:1] = [f"  flight model        {fl.name}: ball {fl.ball.name} ({fl.ball.mass * 1e3:g} g, r "
                       f"{fl.ball.radius * 1e3:g} mm, C_d {fl.ball.drag_coefficient:g}), air {fl.air.density:g} kg/m^3, "

@@ -308,7 +308,8 @@ def sixr_design(*, step: float = 0.025, total: float = 1.0, minimum: float = SIX
     for (i, j), d in zip(pts, values):
         grid[i][j] = d
     k = int(np.argmax(values))
-    grid_best = SixrOptimum(*map(float, designs[k]), distance=float(values[k]))
+    l2, l34, l56 = map(float, designs[k])
+    grid_best = SixrOptimum(l2, l34, l56, distance=float(values[k]))
 
     cache = {}
 

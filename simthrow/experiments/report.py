@@ -6,8 +6,6 @@ Plots are drawn with matplotlib's object API on an Agg canvas (no pyplot, no dis
 
 from __future__ import annotations
 
-from typing import Any
-
 import csv
 import io
 import math
@@ -15,6 +13,7 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 

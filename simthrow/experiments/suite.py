@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from pathlib import Path
+from typing import Any
 
 from simthrow.experiments import report
 from simthrow.experiments.design import rr_design, sixr_design

@@ -26,8 +26,6 @@ float64 values. Files are written atomically (:func:`simthrow.io.atomic_write`).
 
 from __future__ import annotations
 
-from typing import Any
-
 import csv
 import io
 import json
@@ -36,6 +34,7 @@ import re
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 

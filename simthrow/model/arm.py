@@ -14,11 +14,10 @@ a limit side file ``<model>.limits.toml`` next to the model may give (or overrid
 
 from __future__ import annotations
 
-from typing import Any
-
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np

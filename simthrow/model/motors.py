@@ -16,9 +16,8 @@ joint torque is ``gear * gainprm * ctrl`` [N m]. This module is the one place th
 
 from __future__ import annotations
 
-from typing import Any
-
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np

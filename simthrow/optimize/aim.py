@@ -82,12 +82,11 @@ are +x and -x.
 
 from __future__ import annotations
 
-from typing import Any
-
 import math
 import time
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 from numba import njit

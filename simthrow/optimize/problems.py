@@ -19,10 +19,9 @@ The Eq. 13 reach constraint stays the vacuum one (necessary in air: drag only lo
 
 from __future__ import annotations
 
-from typing import Any
-
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 

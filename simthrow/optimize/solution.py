@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import dataclasses
+from typing import Any
 
 from simthrow.io import jsonable, to_json
 from simthrow.model.limits import Limits

@@ -9,9 +9,8 @@ computed with (kept bit for bit: the same guesses, the same calls).
 
 from __future__ import annotations
 
-from typing import Any
-
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize

@@ -30,6 +30,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -194,7 +195,7 @@ def read_targets(path) -> np.ndarray:
         text = path.read_text()
     except OSError as exc:
         raise InputError(f"cannot read targets file {str(path)!r}: {exc.strerror or exc}") from None
-    out = []
+    out: list[Any] = []
     for lineno, row in enumerate(csv.reader(io.StringIO(text)), start=1):
         cells = [c.strip() for c in row]
         if not cells or not any(cells) or cells[0].startswith("#"):
@@ -205,7 +206,7 @@ def read_targets(path) -> np.ndarray:
             if not out and lineno == 1:  # a header row
                 continue
             raise InputError(f"{path.name} line {lineno}: expected x,y in metres, got {','.join(cells)!r}") from None
-        if x is None or not (math.isfinite(x) and math.isfinite(y)):
+        if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)):
             raise InputError(f"{path.name} line {lineno}: expected x,y in metres, got {','.join(cells)!r}")
         out.append((x, y))
     if not out:
@@ -268,6 +269,7 @@ def aim_targets(arm: Arm, targets, config: ThrowConfig = ThrowConfig(), *, robus
     targets = np.asarray(targets, dtype=float).reshape(-1, 2)
     config = config.with_(video=None)
     aimer_for(arm, config)  # bad limits fail here, before any worker starts
+    portable: Arm | _PortableArm
     if jobs == 1 and backend == "loky":
         backend, portable = "sequential", arm
     else:

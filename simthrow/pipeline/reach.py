@@ -136,6 +136,7 @@ def reach(arm: Arm, config: ThrowConfig = ThrowConfig(), *, azimuths: int = DEFA
         sens = np.array([s for part in parts for s in part], dtype=float).reshape(-1, 2)
         robust, plain = sens[:, 0], sens[:, 1]
     lim = aimer.problem.limits
+    assert lim.accel is not None  # the aimer's problem is a KTOP
     return ReachMap(arm=arm.name, azimuths=az, least=bounds[:, 0], greatest=bounds[:, 1], planar=aimer.planar,
                     map_targets=targets, map_robust=robust, map_plain=plain, accel=tuple(lim.accel),
                     jerk=None if lim.jerk is None else tuple(lim.jerk), flight=flight.to_dict(),

@@ -46,8 +46,6 @@ llvmpipe, whose thread count is fixed when its first EGL context is made.
 
 from __future__ import annotations
 
-from typing import Any
-
 import math
 import os
 import pickle
@@ -56,9 +54,10 @@ import struct
 import subprocess
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -121,7 +120,7 @@ class FrameSet:
         return source
 
 
-def trail_segments(points: np.ndarray) -> np.ndarray:
+def trail_segments(points: np.ndarray | Sequence[np.ndarray]) -> np.ndarray:
     """Segments (S, 2, 3) [m] of the polyline through ``points`` (P, 3) that are drawn: those longer
     than a nanometre (a capsule needs a direction)."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)

@@ -74,8 +74,8 @@ from __future__ import annotations
 
 import contextlib
 import math
-from typing import Any, TYPE_CHECKING
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
