@@ -62,10 +62,13 @@ def main() -> None:
         throw.scene_for = original
     links = {"peak_torque_links_out": out.torques.peak_torque, "peak_torque_links_in": inside.torques.peak_torque,
              "peak_torque_change": (np.asarray(inside.torques.peak_torque) - np.asarray(out.torques.peak_torque)),
-             "landing_error_links_out_mm": out.landing_error * 1e3, "landing_error_links_in_mm": inside.landing_error * 1e3,
+             "landing_error_links_out_mm": out.landing_error * 1e3,
+             "landing_error_links_in_mm": inside.landing_error * 1e3,
              "landing_shift_mm": float(np.linalg.norm(inside.landing - out.landing)) * 1e3}
-    print(json.dumps({"arm": args.arm, "ball": args.ball, "loadavg": os.getloadavg(), **stamp(before), "integrators": rows,
-                      "links": {k: np.asarray(v).tolist() if not isinstance(v, float) else v for k, v in links.items()}},
+    print(json.dumps({"arm": args.arm, "ball": args.ball, "loadavg": os.getloadavg(), **stamp(before),
+                      "integrators": rows,
+                      "links": {k: np.asarray(v).tolist() if not isinstance(v, float) else v
+                                for k, v in links.items()}},
                      indent=2))
 
 

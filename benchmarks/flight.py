@@ -50,7 +50,8 @@ def bench(states: int, repeat: int) -> dict:
             D.landing_and_gradient(y, prm, magnus, f.step, D.MAX_TIME, grad)
             f.landing(p[:4], v[:4], w[:4])
             n1 = 2000
-            kernel = _median_us(lambda: [D.landing_one(y, prm, magnus, f.step, D.MAX_TIME) for _ in range(n1)], n1, repeat)
+            kernel = _median_us(lambda: [D.landing_one(y, prm, magnus, f.step, D.MAX_TIME) for _ in range(n1)],
+                                n1, repeat)
             kgrad = _median_us(lambda: [D.landing_and_gradient(y, prm, magnus, f.step, D.MAX_TIME, grad)
                                         for _ in range(n1)], n1, repeat)
             method = _median_us(lambda: [f.landing(p[0], v[0], w[0]) for _ in range(200)], 200, repeat)

@@ -54,7 +54,8 @@ def main(argv=None) -> int:
         f, g = prob.value_and_gradient_one(x)
         return -f, -g
 
-    finals = {loc: np.array([solve_local(prob, x, local=loc).f for x in tqdm(X, desc=loc, leave=False, file=sys.stderr)])
+    finals = {loc: np.array([solve_local(prob, x, local=loc).f
+                             for x in tqdm(X, desc=loc, leave=False, file=sys.stderr)])
               for loc in ("slsqp", "sqp")}
     for method in ("L-BFGS-B", "TNC"):
         finals[method.lower()] = np.array([-minimize(neg, x, jac=True, method=method, bounds=bounds).fun

@@ -215,7 +215,8 @@ def main(argv=None) -> int:
                   f"bare renderer {r['bare_fps']:6.1f} frame/s ({r['bare_exact_buffer_fps']:.1f} with a frame-sized "
                   f"buffer), {r['bare_cpu_ms_per_frame']:.0f} ms CPU per frame")
             for w in r["render_throw"]:
-                print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '} ({w['parallel']:9s})  "
+                print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '} "
+                      f"({w['parallel']:9s})  "
                       f"{w['seconds']:6.2f} s  {w['fps']:6.1f} frame/s  {w['speedup_vs_bare']:5.2f}x bare  "
                       f"({w['realtime_factor']:.2f}x real time), {w['cpu_ms_per_frame']:.0f} ms CPU per frame")
     return 0

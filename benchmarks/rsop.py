@@ -59,9 +59,11 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(with_machine("rsop", rows, before), indent=2))
     else:
-        print(f"{'arm':5} {'proc':6} {'local':6} {'trials':>6} {'best [m]':>9} {'success %':>9} {'median ms':>9} {'mean ms':>8}")
+        print(f"{'arm':5} {'proc':6} {'local':6} {'trials':>6} {'best [m]':>9} {'success %':>9} "
+              f"{'median ms':>9} {'mean ms':>8}")
         for r in rows:
-            print(f"{r['arm']:5} {r['procedure']:6} {r['local']:6} {r['trials']:6d} {r['best']:9.4f} {r['success_pct']:9.1f} "
+            print(f"{r['arm']:5} {r['procedure']:6} {r['local']:6} {r['trials']:6d} {r['best']:9.4f} "
+                  f"{r['success_pct']:9.1f} "
                   f"{r['median_ms']:9.3f} {r['mean_ms']:8.3f}")
         print(load_line(with_machine("rsop", rows, before)))
     return 0

@@ -34,7 +34,8 @@ def main(out: str = "docs/air_path.png") -> None:
     k0, k1 = r.rollout.release_index, r.rollout.landing_index + 1
     sim = r.rollout.ball_position[k0:k1 + 1]
     fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(*along(VACUUM.path(p, v, None, t_vac)), label=f"vacuum: lands {np.linalg.norm(VACUUM.landing(p, v).point):.3f} m from the base")
+    ax.plot(*along(VACUUM.path(p, v, None, t_vac)),
+            label=f"vacuum: lands {np.linalg.norm(VACUUM.landing(p, v).point):.3f} m from the base")
     ax.plot(*along(flight.path(p, v, None, t_air)), label=f"air, drag ODE: lands {sol.distance:.3f} m from the base")
     ax.plot(*along(sim[::20]), "k.", ms=3, label=f"air, MuJoCo (every 20 ms): lands {r.distance:.3f} m")
     ax.axhline(0, color="0.6", lw=0.8)

@@ -36,7 +36,8 @@ from simthrow.trajectory.throw import ThrowTrajectory, plan_throw  # noqa: E402
 # isort: on
 
 __all__ = [
-    "Air", "Arm", "BALLS", "Ball", "DragFlight", "FlightModel", "SEA_LEVEL", "ball_named", "Gains", "InfeasibleError", "InputError", "LimitError", "LimitOverrides", "Limits",
+    "Air", "Arm", "BALLS", "Ball", "DragFlight", "FlightModel", "SEA_LEVEL", "ball_named", "Gains", "InfeasibleError",
+    "InputError", "LimitError", "LimitOverrides", "Limits",
     "ModelError", "Objective", "ProblemKind", "RenderError", "Rollout", "SimthrowError", "SimulationError",
     "ThrowConfig", "ThrowPlan", "ThrowProblem", "ThrowSolution", "ThrowTrajectory", "VACUUM", "VacuumFlight",
     "ValidationReport", "Verdict", "VideoOptions", "__version__", "displacement", "optimize", "plan",

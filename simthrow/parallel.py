@@ -77,7 +77,8 @@ def backend_context(backend: str = "loky", scheduler: str | None = None):
         try:
             client = distributed.Client(scheduler, timeout="10s")
         except (OSError, TimeoutError, ValueError) as exc:
-            raise SimthrowError(f"cannot reach the dask scheduler at {scheduler!r}: {' '.join(str(exc).split())}") from None
+            raise SimthrowError(f"cannot reach the dask scheduler at {scheduler!r}: "
+                                f"{' '.join(str(exc).split())}") from None
         try:
             with joblib.parallel_config(backend="dask"):
                 yield -1

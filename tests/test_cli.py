@@ -71,7 +71,8 @@ def test_bad_input_is_one_line_and_exit_code_2(capsys, argv, message):
 
 def test_model_that_fails_to_compile(tmp_path, capsys):
     bad = tmp_path / "bad.xml"
-    bad.write_text("<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1' type='nonsense'/></body></worldbody></mujoco>")
+    bad.write_text("<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1' type='nonsense'/></body>"
+                   "</worldbody></mujoco>")
     assert main(["rsop", "--model", str(bad), "--site", "tip"]) == 2
     err = capsys.readouterr().err
     assert "bad.xml" in err and len(err.strip().splitlines()) == 1

@@ -86,7 +86,8 @@ def test_hold_and_linear_set_points_differ_only_below_the_servo_rate(throws):
     at = {}
     for rate in (1000, 125):
         for interp in ("hold", "linear"):
-            at[rate, interp] = simulate(arm, traj, controller=PositionControl(rate=rate, interpolation=interp)).landing_point
+            control = PositionControl(rate=rate, interpolation=interp)
+            at[rate, interp] = simulate(arm, traj, controller=control).landing_point
     np.testing.assert_allclose(at[1000, "hold"], at[1000, "linear"], rtol=0, atol=1e-9)  # a new set-point every step
     assert np.linalg.norm(at[125, "hold"] - at[125, "linear"]) > 1e-3
 
@@ -124,13 +125,15 @@ def test_a_model_with_position_servos_validates_with_its_own_actuators(throws):
     control = PositionControl(rate=500)
     r = simulate(arm, traj, controller=control)
     stream = sample_stream(traj, 500)
-    ids = [arm.model.actuator(n).id for n in ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")]
+    ids = [arm.model.actuator(n).id
+           for n in ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")]
     # ctrl is the held set-point of the last sample at or before each step
     rows = np.searchsorted(stream.trajectory_time, r.times + 1e-9, side="right") - 1
     np.testing.assert_allclose(r.ctrl[:, ids], stream.positions[np.clip(rows, 0, None)], rtol=0, atol=1e-12)
     # the model's own servo: kp (ctrl - q) clipped to the force range
     kp = arm.model.actuator_gainprm[ids, 0]
-    expected = np.clip(kp * (r.ctrl[:, ids] - r.q), -arm.model.actuator_forcerange[ids, 1], arm.model.actuator_forcerange[ids, 1])
+    force = arm.model.actuator_forcerange[ids, 1]
+    expected = np.clip(kp * (r.ctrl[:, ids] - r.q), -force, force)
     np.testing.assert_allclose(r.joint_torque, expected, rtol=1e-12, atol=1e-9)
 
 

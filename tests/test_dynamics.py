@@ -38,7 +38,8 @@ def test_static_torques_are_the_gradient_of_potential_energy(name, rng):
         q = rng.uniform(arm.limits.q_min, arm.limits.q_max) * 0.8
         tau = inv.torques(q, np.zeros(arm.n), np.zeros(arm.n), True)[0]
         h = 1e-6
-        grad = np.array([(potential_energy(model, qadr, q + h * e, ball) - potential_energy(model, qadr, q - h * e, ball)) / (2 * h)
+        grad = np.array([(potential_energy(model, qadr, q + h * e, ball)
+                          - potential_energy(model, qadr, q - h * e, ball)) / (2 * h)
                          for e in np.eye(arm.n)])
         np.testing.assert_allclose(tau, grad, atol=1e-6)
 

@@ -222,7 +222,8 @@ def test_spec_check_a_57_g_33_mm_ball():
     x = f.landing([0, 0, 1.0], [5.0, 0, 5.0]).point[0]
     assert x == pytest.approx(5.55264, abs=5e-6)
     for dt in (5e-4, 1e-4):
-        assert mujoco_landing(ball, Air(), False, (0, 0, 1.0), (5, 0, 5), (0, 0, 0), dt)[0] == pytest.approx(x, abs=1e-6)
+        landing = mujoco_landing(ball, Air(), False, (0, 0, 1.0), (5, 0, 5), (0, 0, 0), dt)
+        assert landing[0] == pytest.approx(x, abs=1e-6)
     # without the Stokes term the ODE flies 0.7 mm farther; in vacuum 5.953 m
     x_q = DragFlight(ball, Air(viscosity=0.0)).landing([0, 0, 1.0], [5.0, 0, 5.0]).point[0]
     assert x_q - x == pytest.approx(0.7e-3, abs=0.05e-3)

@@ -104,8 +104,10 @@ SEVEN_JOINTS = """
           <body name="l4" pos="0 0 0.1">
           <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
             <joint name="j4" axis="0.6 0.8 0" range="-2 2"/>
-            <body name="l5" pos="0 0 0.3"><inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/><joint name="j5" axis="0 0 1" range="-2 2"/>
-              <body name="l6" pos="0.1 0 0.1"><inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/><joint name="j6" axis="0 1 0" range="-2 2"/>
+            <body name="l5" pos="0 0 0.3"><inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+              <joint name="j5" axis="0 0 1" range="-2 2"/>
+              <body name="l6" pos="0.1 0 0.1"><inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+                <joint name="j6" axis="0 1 0" range="-2 2"/>
                 <body name="l7" pos="0 0 0.1"><joint name="j7" axis="1 0 0" range="-2 2"/>
                   <geom size="0.02"/>
                   <site name="tool" pos="0.02 0.03 0.1" euler="1 0 0"/>

@@ -203,7 +203,8 @@ def test_validate_reports_the_release_and_the_compensation_removes_the_latency(c
     # a jitter is drawn from the seed: the same seed gives the same release
     runs = []
     for _ in range(2):
-        assert main(["validate", "--arm", "rr", "--release-jitter", "0.001", "--seed", "3", "--json", "--tolerance", "1e4"]) == 0
+        assert main(["validate", "--arm", "rr", "--release-jitter", "0.001", "--seed", "3", "--json",
+                     "--tolerance", "1e4"]) == 0
         runs.append(json.loads(capsys.readouterr().out)["release"]["actual_release_time"])
     assert runs[0] == runs[1] != comp["trajectory"]["release_time"]
 

@@ -34,7 +34,8 @@ def _file(exported, name, rate, ext=".json"):
     return path
 
 
-@pytest.mark.parametrize("name,rate,tol", [("6r", 1000, 1e-9), ("6r", 125, 1e-9), ("ur5e", 500, 1e-4), ("ur5e", 125, 1e-4)])
+@pytest.mark.parametrize("name,rate,tol",
+                         [("6r", 1000, 1e-9), ("6r", 125, 1e-9), ("ur5e", 500, 1e-4), ("ur5e", 125, 1e-4)])
 def test_computed_torque_replay_lands_where_the_plan_does(exported, name, rate, tol):
     """Measured: 6R 3e-13 m at 1 kHz and 1e-10 m at 125 Hz (one cubic piece per interval is rebuilt
     exactly); UR5e 4e-5 m at 500 Hz and 5e-5 m at 125 Hz (its acceleration jumps inside intervals)."""

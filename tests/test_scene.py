@@ -157,7 +157,8 @@ def test_scene_file_compiles_to_the_scene_the_code_builds(shipped, name):
     assert _names(from_file) == _names(built)
     for group in ("opt",):
         for field in ("timestep", "integrator", "gravity", "density", "viscosity"):
-            np.testing.assert_array_equal(getattr(getattr(from_file, group), field), getattr(getattr(built, group), field))
+            np.testing.assert_array_equal(getattr(getattr(from_file, group), field),
+                                          getattr(getattr(built, group), field))
     for field in ("ambient", "diffuse"):
         np.testing.assert_array_equal(getattr(from_file.vis.headlight, field), getattr(built.vis.headlight, field))
     assert from_file.vis.global_.offwidth == built.vis.global_.offwidth

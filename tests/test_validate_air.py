@@ -57,7 +57,8 @@ def test_json_keys_in_air(tennis_6r):
     assert obj["air"] == {"density": 1.204, "viscosity": 1.81e-5}
     p, v = np.array(obj["planned"]["release_position"]), np.array(obj["planned"]["release_velocity"])
     assert obj["vacuum_distance"] == pytest.approx(float(ballistics.distance(p, v)), rel=1e-12)
-    assert obj["planned"]["distance"] == pytest.approx(np.linalg.norm(DragFlight(ball_named("tennis")).landing(p, v).point))
+    in_air = DragFlight(ball_named("tennis")).landing(p, v).point
+    assert obj["planned"]["distance"] == pytest.approx(np.linalg.norm(in_air))
     assert len(obj["simulated"]["release_angular_velocity"]) == 3
     assert "air" in obj["decomposition"]
 

@@ -67,10 +67,12 @@ def run(args) -> int:
             out["video"] = info.to_dict()
         print(to_json(out))
         return 0
-    err = "n/a (the file has no planned landing)" if report.landing_error is None else f"{report.landing_error * 1e3:.3f} mm"
+    err = ("n/a (the file has no planned landing)" if report.landing_error is None
+           else f"{report.landing_error * 1e3:.3f} mm")
     lines = [f"replay {args.file} on arm {report.arm!r} ({report.controller}"
              + (f" at {loaded.rate:g} Hz" if report.controller == "position" else "") + ")",
-             f"  planned landing     {fmt_vec(report.planned_landing) if report.planned_landing is not None else 'n/a'} m",
+             "  planned landing     "
+             f"{fmt_vec(report.planned_landing) if report.planned_landing is not None else 'n/a'} m",
              f"  simulated landing   {fmt_vec(report.landing)} m",
              f"  landing error       {err}",
              f"  tracking            max |q err| {report.max_tracking_error:.2e} rad up to the release"]

@@ -46,7 +46,8 @@ def add_parser(sub) -> None:
     p.add_argument("--trials", type=int_at_least(2), default=1000, metavar="N", help="simulated throws (default 1000)")
     p.add_argument("--flight", choices=FLIGHTS, default="mujoco",
                    help="each ball flight in MuJoCo (default) or by the flight model")
-    p.add_argument("--plot", metavar="PATH", help="write the scatter, 95 %% ellipse and planned point (.png, .pdf, .svg)")
+    p.add_argument("--plot", metavar="PATH",
+                   help="write the scatter, 95 %% ellipse and planned point (.png, .pdf, .svg)")
     run = p.add_argument_group("running")
     run.add_argument("--jobs", type=int_at_least(1), default=None, metavar="K",
                      help=f"worker processes (default: all CPUs, {default_jobs()} here)")
@@ -97,7 +98,8 @@ def run_command(args) -> int:
         f"  std along / across  {report.std_along * cm:.2f} / {report.std_across * cm:.2f} cm "
         f"(linear prediction along {report.predicted_std_along * cm:.2f} cm)",
         f"  landing shift       {fmt_vec(sens.dd_dt, '{:+.1f}')} mm per ms of release-time error",
-        f"  95 % ellipse        semi-axes {report.ellipse_semi_axes[0] * cm:.2f} x {report.ellipse_semi_axes[1] * cm:.2f} cm, "
+        f"  95 % ellipse        semi-axes {report.ellipse_semi_axes[0] * cm:.2f} x "
+        f"{report.ellipse_semi_axes[1] * cm:.2f} cm, "
         f"angle {report.ellipse_angle:+.1f} deg",
         f"  95 % of throws      within {report.p95_miss * cm:.2f} cm of the planned point",
         f"  time                {report.seconds:.2f} s" + (f"; plot {args.plot}" if args.plot else ""),

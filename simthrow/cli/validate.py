@@ -84,7 +84,8 @@ def summary(report: ValidationReport) -> str:
         f"    arm tracking      {_norm(d.tracking_shift) * mm:.4f} mm "
         f"(|q err| <= {max(abs(d.q_error)):.2e} rad, |qdot err| <= {max(abs(d.qdot_error)):.2e} rad/s)",
         f"    ball vs site      {_norm(d.grip_shift) * mm:.4f} mm "
-        f"(position {_norm(d.ball_position_error) * 1e6:.3f} um, velocity {_norm(d.ball_velocity_error) * mm:.4f} mm/s)",
+        f"(position {_norm(d.ball_position_error) * 1e6:.3f} um, "
+        f"velocity {_norm(d.ball_velocity_error) * mm:.4f} mm/s)",
         f"    flight            {_norm(d.flight_shift) * mm:.2e} mm",
     ]
     if isinstance(report.flight, DragFlight):  # report.in_air
@@ -116,8 +117,10 @@ def _robot_lines(report: ValidationReport) -> list:
     lines = []
     e = report.release
     if e is not None and (e.latency or e.jitter or e.actual_release_time != e.planned_release_time):
-        lines.append(f"  release             command at {e.command_time:.4f} s, let go at {e.actual_release_time:.4f} s "
-                     f"({(e.actual_release_time - e.planned_release_time) * 1e3:+.2f} ms; latency {e.latency * 1e3:g} ms"
+        lines.append(f"  release             command at {e.command_time:.4f} s, "
+                     f"let go at {e.actual_release_time:.4f} s "
+                     f"({(e.actual_release_time - e.planned_release_time) * 1e3:+.2f} ms; "
+                     f"latency {e.latency * 1e3:g} ms"
                      f"{', compensated' if e.compensated else ''}, jitter {e.jitter * 1e3:g} ms)")
     errs = report.release_landing_errors
     if errs is not None:
@@ -139,7 +142,8 @@ def _torque_line(report: ValidationReport) -> str:
     if tq.torque_limit is None:
         return line + " (the model gives no torque limits)"
     verdict = "within" if tq.within_limits else "EXCEEDS"
-    line += f"\n  torque limits       {fmt_vec(tq.torque_limit, '{:.0f}')} N m: {verdict} ({tq.worst_ratio:.2f} x at worst)"
+    line += (f"\n  torque limits       {fmt_vec(tq.torque_limit, '{:.0f}')} N m: {verdict} "
+             f"({tq.worst_ratio:.2f} x at worst)")
     if report.torque_scale is not None:
         line += f"; accel and jerk limits scaled by {report.torque_scale:.3f} to fit"
     return line

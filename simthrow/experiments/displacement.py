@@ -51,7 +51,8 @@ def displacement_table(cases=DISPLACEMENT_CASES) -> str:
     def f(x, nd=4):
         return "-" if x is None else f"{x:.{nd}f}"
 
-    lines = ["| v | a | j | a^2/j | spec dq | Ruckig dq | abs(Ruckig - spec) | Eq. 15 dq | spec - Eq. 15 | room used from Eq. 15 start | "
+    lines = ["| v | a | j | a^2/j | spec dq | Ruckig dq | abs(Ruckig - spec) | Eq. 15 dq | spec - Eq. 15 | "
+             "room used from Eq. 15 start | "
              "backwards past start | T opt | T from Eq. 15 start |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for v, a, j in cases:

@@ -68,7 +68,8 @@ class KtopSweep:
     local: str = DEFAULT_LOCAL
 
     def to_dict(self) -> dict:
-        return {"experiment": "ktop_sweep", "local": self.local, "arm": self.arm, "trials": self.trials, "seed": self.seed,
+        return {"experiment": "ktop_sweep", "local": self.local, "arm": self.arm, "trials": self.trials,
+                "seed": self.seed,
                 "procedure": self.procedure, "jerk": self.jerk, "rsop_optimum": self.rsop_optimum,
                 "jobs": self.jobs, "backend": self.backend, "wall_time_s": self.wall_time_s,
                 "time_statistic": "mean over trials, per optimisation, guess generation included",

@@ -96,4 +96,5 @@ def measure(outcomes: np.ndarray, tolerance: float = SUCCESS_TOLERANCE) -> Batch
                          success_pct=float(100.0 * success.mean()), time_ms=float(times.mean()),
                          time_ms_median=float(np.median(times)), iterations=float(outcomes[:, 3].mean()),
                          infeasible=int((~feasible).sum()), trials=len(dist),
-                         average_guess_objective=float(outcomes[:, 6].mean()) if outcomes.shape[1] > 6 else float("nan"))
+                         average_guess_objective=(float(outcomes[:, 6].mean()) if outcomes.shape[1] > 6
+                                                  else float("nan")))

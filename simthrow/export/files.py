@@ -97,7 +97,8 @@ def limits_dict(limits) -> dict:
             "acceleration": vec(limits.accel), "jerk": vec(limits.jerk)}
 
 
-def export_throw(arm_name: str, joint_names, trajectory, rate, planned_landing, limits, latency: float = 0.0) -> ExportedThrow:
+def export_throw(arm_name: str, joint_names, trajectory, rate, planned_landing, limits,
+                 latency: float = 0.0) -> ExportedThrow:
     """The throw ``trajectory`` sampled at ``rate`` [Hz] with at least ``latency`` [s] before the
     release (so the gripper command falls inside the stream)."""
     rate = check_rate(rate)
@@ -200,7 +201,8 @@ def _yaml_text(export: ExportedThrow) -> str:
 def _npz_bytes(export: ExportedThrow) -> bytes:
     s = export.stream
     lim = export.limits
-    arrays: dict[str, Any] = {"arm": np.array(export.arm), "joint_names": np.array(export.joint_names), "rate": np.array(s.rate),
+    arrays: dict[str, Any] = {
+              "arm": np.array(export.arm), "joint_names": np.array(export.joint_names), "rate": np.array(s.rate),
               "time": s.time, "positions": s.positions, "velocities": s.velocities,
               "accelerations": s.accelerations, "release_time": np.array(export.release_time),
               "command_time": np.array(export.command_time), "release_index": np.array(s.release_index),
@@ -276,7 +278,8 @@ def _from_record(d: dict) -> LoadedThrow:
                        accelerations=np.array(d["accelerations"], dtype=float),
                        release_index=int(d["release_index"]), release_time=float(d["release_time"]),
                        command_time=None if d.get("command_time") is None else float(d["command_time"]),
-                       planned_landing=None if d.get("planned_landing") is None else np.array(d["planned_landing"], dtype=float))
+                       planned_landing=(None if d.get("planned_landing") is None
+                                        else np.array(d["planned_landing"], dtype=float)))
 
 
 def _read_csv(path: Path) -> LoadedThrow:
@@ -295,7 +298,8 @@ def _read_csv(path: Path) -> LoadedThrow:
                        positions=data[:, 1:1 + n], velocities=data[:, 1 + n:1 + 2 * n],
                        accelerations=data[:, 1 + 2 * n:1 + 3 * n], release_index=release.index(1),
                        release_time=float(data[release.index(1), 0]), command_time=meta.get("command_time"),
-                       planned_landing=None if meta.get("planned_landing") is None else np.array(meta["planned_landing"]))
+                       planned_landing=(None if meta.get("planned_landing") is None
+                                        else np.array(meta["planned_landing"])))
 
 
 def _read_yaml(path: Path) -> LoadedThrow:
@@ -337,4 +341,5 @@ def _read_yaml(path: Path) -> LoadedThrow:
                        positions=np.array(pos, dtype=float), velocities=np.array(vel, dtype=float),
                        accelerations=np.array(acc, dtype=float), release_index=k, release_time=float(time[k]),
                        command_time=meta.get("command_time"),
-                       planned_landing=None if meta.get("planned_landing") is None else np.array(meta["planned_landing"]))
+                       planned_landing=(None if meta.get("planned_landing") is None
+                                        else np.array(meta["planned_landing"])))

@@ -167,7 +167,8 @@ class Arm:
         state = dict(self.__dict__)
         spec = state.pop("spec")
         from_file = state.pop("_spec_is_file", False) and self.path is not None
-        state["spec_source"] = None if spec is None else ("file", str(self.path)) if from_file else ("xml", spec.to_xml())
+        state["spec_source"] = (None if spec is None else ("file", str(self.path)) if from_file
+                                else ("xml", spec.to_xml()))
         return state
 
     def __setstate__(self, state: dict) -> None:

@@ -46,7 +46,8 @@ class SerialChain:
         site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
         if site_id < 0:
             names = [model.site(i).name for i in range(model.nsite)]
-            raise ModelError(f"no site named {site!r} in the model (sites: {', '.join(n for n in names if n) or 'none'})")
+            raise ModelError(f"no site named {site!r} in the model "
+                             f"(sites: {', '.join(n for n in names if n) or 'none'})")
         self.site = site
         self.site_id = site_id
         bodies = []

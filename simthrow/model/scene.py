@@ -121,8 +121,9 @@ class Fluid:
     not exempt them. What the ellipsoid model keeps with zero coefficients is its linear viscous
     drag, proportional to the viscosity, and its added-mass forces, proportional to the density
     (for air, at the RR arm hanging with joint speeds (3, -2) rad/s: 7e-5 N m of viscous torque
-    against 0.042 N m of inertia-box drag; the added-mass terms are zero there). With ``arm=True`` the arm's geoms are left as
-    the model has them (MuJoCo's inertia-box drag, or the ellipsoid model where a geom asks for it).
+    against 0.042 N m of inertia-box drag; the added-mass terms are zero there). With ``arm=True``
+    the arm's geoms are left as the model has them (MuJoCo's inertia-box drag, or the ellipsoid model
+    where a geom asks for it).
     """
 
     density: float
@@ -344,7 +345,8 @@ def _all_position_servos(model: mujoco.MjModel, chain: SerialChain) -> bool:
         and model.actuator_gaintype[a[0]] == mujoco.mjtGain.mjGAIN_FIXED
         and model.actuator_biastype[a[0]] == mujoco.mjtBias.mjBIAS_AFFINE
         and model.actuator_gainprm[a[0], 0] > 0
-        and abs(model.actuator_biasprm[a[0], 1] + model.actuator_gainprm[a[0], 0]) <= 1e-12 * model.actuator_gainprm[a[0], 0]
+        and (abs(model.actuator_biasprm[a[0], 1] + model.actuator_gainprm[a[0], 0])
+             <= 1e-12 * model.actuator_gainprm[a[0], 0])
         and model.actuator_biasprm[a[0], 0] == 0.0 for a in acts)
 
 

@@ -381,9 +381,9 @@ class AimResult:
     release velocity's direction; times the standard deviation of the release-time error it
     predicts the along-throw spread of small errors, spec section 8); speed_scale_rate (2,) [m]:
     the landing shift per unit joint-speed scale error s (qdot -> (1 + s) qdot), ``(dd/dqdot) qdot``
-    (equal to ``(dd/dv) Jv qdot`` for a spin-free flight); criterion: how it was chosen; value: the criterion's value (duration
-    criterion: s + tie-break [s]; timing: |dd/dt|^2 [m^2/s^2]); starts: local solves run; hits:
-    how many of them hit; iterations: SLSQP iterations of the chosen run; solve_time [s].
+    (equal to ``(dd/dv) Jv qdot`` for a spin-free flight); criterion: how it was chosen; value: the
+    criterion's value (duration criterion: s + tie-break [s]; timing: |dd/dt|^2 [m^2/s^2]); starts:
+    local solves run; hits: how many of them hit; iterations: SLSQP iterations of the chosen run; solve_time [s].
     """
 
     target: tuple

@@ -134,7 +134,8 @@ class ThrowConfig:
             if self.ball is None:
                 object.__setattr__(self, "ball", self.flight.ball)
             elif self.ball != self.flight.ball:
-                raise InputError(f"ball {self.ball.name!r} is not the ball {self.flight.ball.name!r} the drag model flies")
+                raise InputError(f"ball {self.ball.name!r} is not the ball {self.flight.ball.name!r} "
+                                 "the drag model flies")
         elif self.ball is None:
             object.__setattr__(self, "ball", POINT)
 

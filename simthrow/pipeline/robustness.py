@@ -253,7 +253,8 @@ def robustness(arm: Arm, trajectory, planned_landing, *, jitter: float, speed_er
     nominal = t_r + mean_delay + (1.0 + s) * dt
     kwargs = dict(rollout_kwargs or {})
     if "scene" not in kwargs:
-        kwargs["scene"] = build_scene(arm, timestep=kwargs.pop("timestep", None), integrator=kwargs.pop("integrator", None))
+        kwargs["scene"] = build_scene(arm, timestep=kwargs.pop("timestep", None),
+                                      integrator=kwargs.pop("integrator", None))
     h = kwargs["scene"].timestep
     settle = max(0.05, float(-nominal.min()) + 2 * h)  # the rollout starts before the earliest release
     rollout = simulate(arm, trajectory, release_time=float(nominal.max()) + 2 * h, settle=settle, **kwargs)
@@ -300,7 +301,8 @@ def check_plot_path(path) -> Path:
     path = Path(path)
     ext = path.suffix.lower().lstrip(".")
     if ext not in PLOT_FORMATS:
-        raise InputError(f"plot {str(path)!r}: unknown extension; use one of {', '.join('.' + f for f in PLOT_FORMATS)}")
+        raise InputError(f"plot {str(path)!r}: unknown extension; "
+                         f"use one of {', '.join('.' + f for f in PLOT_FORMATS)}")
     if not path.parent.resolve().is_dir():
         raise InputError(f"plot {str(path)!r}: folder {str(path.parent)!r} does not exist")
     return path

@@ -450,7 +450,8 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
     control, learned = config.controller, None
     rollout: Rollout
     if control is not None and control.correction == "learn":
-        learned = learn_stream(arm, planned.trajectory, control, solution.landing, iterations=control.iterations, **kwargs)
+        learned = learn_stream(arm, planned.trajectory, control, solution.landing, iterations=control.iterations,
+                               **kwargs)
         rollout = learned.rollout
     else:
         rollout = simulate(arm, planned.trajectory, controller=control,

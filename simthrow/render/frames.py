@@ -77,7 +77,8 @@ class FrameSet:
     """Everything needed to draw the frames of one video.
 
     width, height [pixels]; zfar: the far clipping plane (MuJoCo's vis.map.zfar, in units of the
-    model's extent) that the camera needs; camera: a free camera, or a model camera's name; shadows: MuJoCo's shadow flag;
+    model's extent) that the camera needs; camera: a free camera, or a model camera's name; shadows:
+    MuJoCo's shadow flag;
     qpos: (F, nq) per frame; ball: (F, 3) [m] ball centre per frame; trails: F arrays (S, 2, 3) [m]
     of the trail segments drawn in each frame; trail_radius [m]; ball_radius [m] and ball_rgba of
     the halo sphere round the ball (None: no halo); planned, simulated: (x, y) [m] landing markers

@@ -234,7 +234,8 @@ def frame_count(duration: float, fps: float, slowmo: float = 1.0, tail: float = 
     ``max(1, round(fps * (slowmo * duration + tail)))``; RenderError above :data:`MAX_FRAMES`."""
     frames = fps * (slowmo * duration + tail)
     if not frames <= MAX_FRAMES:
-        raise RenderError(f"the video would have {frames:.3g} frames, more than {MAX_FRAMES:,}: lower --fps or --slowmo")
+        raise RenderError(f"the video would have {frames:.3g} frames, more than {MAX_FRAMES:,}: "
+                          "lower --fps or --slowmo")
     return max(1, int(round(frames)))
 
 
@@ -480,7 +481,8 @@ def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulate
         points += [np.array([[*xy, 0.0]]) for xy in (planned, simulated) if xy is not None]
         if target is not None:
             points.append(np.array([[target[0] + dx, target[1] + dy, 0.0] for dx, dy in
-                                    ((target_radius, 0), (-target_radius, 0), (0, target_radius), (0, -target_radius))]))
+                                    ((target_radius, 0), (-target_radius, 0),
+                                     (0, target_radius), (0, -target_radius))]))
         view = fit_camera(np.concatenate(points), direction, fovy=float(model.vis.global_.fovy),
                           aspect=width / height, top=text.top_fraction, bottom=text.bottom_fraction)
         depth = view.distance + float(np.max(np.abs(np.concatenate(points) - view.lookat)))

@@ -47,7 +47,8 @@ class TorqueReport:
     worst_ratio: float | None
 
     def to_dict(self) -> dict:
-        lim = None if self.torque_limit is None else [None if not np.isfinite(x) else float(x) for x in self.torque_limit]
+        lim = (None if self.torque_limit is None
+               else [None if not np.isfinite(x) else float(x) for x in self.torque_limit])
         return {"peak_torque": [float(x) for x in self.peak_torque],
                 "peak_power": [float(x) for x in self.peak_power],
                 "torque_limit": lim, "within_torque_limits": bool(self.within_limits),

@@ -317,7 +317,8 @@ def ball_flight_model(model: mujoco.MjModel, ball_body: int) -> mujoco.MjModel:
     body.ipos = model.body_ipos[ball_body].copy()
     body.iquat = model.body_iquat[ball_body].copy()
     body.inertia = model.body_inertia[ball_body].copy()
-    for g in range(int(model.body_geomadr[ball_body]), int(model.body_geomadr[ball_body]) + int(model.body_geomnum[ball_body])):
+    first_geom = int(model.body_geomadr[ball_body])
+    for g in range(first_geom, first_geom + int(model.body_geomnum[ball_body])):
         geom = body.add_geom(type=mujoco.mjtGeom(model.geom_type[g]), size=model.geom_size[g].copy(),
                              pos=model.geom_pos[g].copy(), quat=model.geom_quat[g].copy(),
                              contype=0, conaffinity=0, mass=0.0)

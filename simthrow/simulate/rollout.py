@@ -26,8 +26,9 @@ unit-inertia double integrator on every joint: natural frequency ``Gains.frequen
 
 The rigid-ball inverse dynamics (:class:`simthrow.simulate.dynamics.InverseDynamics`, which also gives the
 torque report) is ``mj_inverse`` of a copy of the model whose holder link carries the ball's mass
-and inertia lumped in, with the weld off so the ball's own free joint decouples. The weld itself is soft, so the ball really lags the site by a few micrometres; that
-difference is left to the feedback (and shows as the ball-versus-site error at release).
+and inertia lumped in, with the weld off so the ball's own free joint decouples. The weld itself
+is soft, so the ball really lags the site by a few micrometres; that difference is left to the
+feedback (and shows as the ball-versus-site error at release).
 
 Release
 -------
@@ -133,8 +134,9 @@ class Rollout:
     Release: ``release_time`` [s] and ``release_index``, the row at the start of the step in which
     the weld lets go (at that row itself unless the release splits that step); the chain's joint
     state (``release_joint_q``, ``release_joint_qd``) and the ball's free-joint state
-    (``release_ball_qpos`` (7,), ``release_ball_qvel`` (6,)) at that instant; the ball centre's position [m] and velocity
-    [m/s] there (``ball_release_*``), the site's (``site_release_*``, from the simulated joint state).
+    (``release_ball_qpos`` (7,), ``release_ball_qvel`` (6,)) at that instant; the ball centre's
+    position [m] and velocity [m/s] there (``ball_release_*``), the site's (``site_release_*``, from
+    the simulated joint state).
     Landing: ``landing_time`` [s] (trajectory time), ``landing_point`` (2,) [m] on z = 0,
     ``landing_index``: the row at the start of the step in which the ball lands.
     """

@@ -52,7 +52,8 @@ def velocity_profile(v0: float, v1: float, vmax: float, amax: float, jmax: float
     try:
         result = ruckig.Ruckig(1).calculate(inp, traj)
     except RuntimeError as exc:  # ruckig.RuckigError derives from RuntimeError
-        raise InfeasibleError(f"Ruckig rejected the motion {v0} -> {v1} rad/s: {str(exc).strip().splitlines()[0]}") from None
+        raise InfeasibleError(f"Ruckig rejected the motion {v0} -> {v1} rad/s: "
+                              f"{str(exc).strip().splitlines()[0]}") from None
     if result not in OK:
         raise InfeasibleError(f"Ruckig failed on the motion {v0} -> {v1} rad/s: {result}")
     prof = traj.profiles[0][0]
