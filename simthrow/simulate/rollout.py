@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -471,9 +472,9 @@ def _check_grip_residual(data, ball: BallScene) -> None:
 
 
 @contextlib.contextmanager
-def _captured_warnings():
+def _captured_warnings() -> Iterator[list[str]]:
     """Collect MuJoCo's warning texts instead of printing them (stdout may carry JSON)."""
-    texts: list = []
+    texts: list[str] = []
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(texts.append)
     try:
