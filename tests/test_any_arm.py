@@ -216,11 +216,11 @@ def test_an_acceleration_override_keeps_the_default_jerk_limit(capsys):
     """validate --accel 5 on a model without its own limits keeps the 100 rad/s^3 jerk default (the
     first version dropped it silently); --jerk none removes it; a model with its own acceleration
     limits (the UR5e: none for jerk) keeps its own jerk limits."""
-    from simthrow.model.limits import DEFAULT_JERK, resolve_limits
-    from simthrow.model.limits import LimitOverrides
+    from simthrow.model.limits import DEFAULT_JERK, LimitOverrides, resolve_limits
 
     rr = Arm.builtin("rr")
-    assert resolve_limits(rr.limits, LimitOverrides(accel=5.0), purpose="trajectory").jerk.tolist() == [DEFAULT_JERK] * 2
+    jerk = resolve_limits(rr.limits, LimitOverrides(accel=5.0), purpose="trajectory").jerk
+    assert jerk.tolist() == [DEFAULT_JERK] * 2
     assert resolve_limits(rr.limits, LimitOverrides(accel=5.0, jerk=False), purpose="trajectory").jerk is None
     assert resolve_limits(rr.limits, LimitOverrides(accel=5.0), purpose="ktop").jerk is None  # ktop: no defaults
     ur5e = Arm.builtin("ur5e")
