@@ -31,9 +31,10 @@ import io
 import json
 import math
 import re
-from fractions import Fraction
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -96,7 +97,8 @@ def limits_dict(limits) -> dict:
             "acceleration": vec(limits.accel), "jerk": vec(limits.jerk)}
 
 
-def export_throw(arm_name: str, joint_names, trajectory, rate, planned_landing, limits, latency: float = 0.0) -> ExportedThrow:
+def export_throw(arm_name: str, joint_names, trajectory, rate, planned_landing, limits,
+                 latency: float = 0.0) -> ExportedThrow:
     """The throw ``trajectory`` sampled at ``rate`` [Hz] with at least ``latency`` [s] before the
     release (so the gripper command falls inside the stream)."""
     rate = check_rate(rate)
@@ -199,7 +201,8 @@ def _yaml_text(export: ExportedThrow) -> str:
 def _npz_bytes(export: ExportedThrow) -> bytes:
     s = export.stream
     lim = export.limits
-    arrays = {"arm": np.array(export.arm), "joint_names": np.array(export.joint_names), "rate": np.array(s.rate),
+    arrays: dict[str, Any] = {
+              "arm": np.array(export.arm), "joint_names": np.array(export.joint_names), "rate": np.array(s.rate),
               "time": s.time, "positions": s.positions, "velocities": s.velocities,
               "accelerations": s.accelerations, "release_time": np.array(export.release_time),
               "command_time": np.array(export.command_time), "release_index": np.array(s.release_index),
@@ -275,7 +278,8 @@ def _from_record(d: dict) -> LoadedThrow:
                        accelerations=np.array(d["accelerations"], dtype=float),
                        release_index=int(d["release_index"]), release_time=float(d["release_time"]),
                        command_time=None if d.get("command_time") is None else float(d["command_time"]),
-                       planned_landing=None if d.get("planned_landing") is None else np.array(d["planned_landing"], dtype=float))
+                       planned_landing=(None if d.get("planned_landing") is None
+                                        else np.array(d["planned_landing"], dtype=float)))
 
 
 def _read_csv(path: Path) -> LoadedThrow:
@@ -294,13 +298,14 @@ def _read_csv(path: Path) -> LoadedThrow:
                        positions=data[:, 1:1 + n], velocities=data[:, 1 + n:1 + 2 * n],
                        accelerations=data[:, 1 + 2 * n:1 + 3 * n], release_index=release.index(1),
                        release_time=float(data[release.index(1), 0]), command_time=meta.get("command_time"),
-                       planned_landing=None if meta.get("planned_landing") is None else np.array(meta["planned_landing"]))
+                       planned_landing=(None if meta.get("planned_landing") is None
+                                        else np.array(meta["planned_landing"])))
 
 
 def _read_yaml(path: Path) -> LoadedThrow:
     """Read the YAML this module writes (its own line format; not a general YAML parser)."""
     names, pos, vel, acc, stamp = None, [], [], [], []
-    meta = {}
+    meta: dict[str, Any] = {}
     for line in path.read_text().splitlines():
         text = line.strip()
         if text.startswith("# rate"):
@@ -324,6 +329,8 @@ def _read_yaml(path: Path) -> LoadedThrow:
         elif text.startswith("time_from_start:"):
             sec = re.search(r"\bsec:\s*(\d+)", text)
             nsec = re.search(r"\bnanosec:\s*(\d+)", text)
+            if sec is None or nsec is None:
+                raise InputError(f"{str(path)!r}: a time_from_start line without sec and nanosec")
             stamp.append(10 ** 9 * int(sec.group(1)) + int(nsec.group(1)))
     if names is None or not pos:
         raise InputError(f"{str(path)!r} has no joint_names or points")
@@ -334,4 +341,5 @@ def _read_yaml(path: Path) -> LoadedThrow:
                        positions=np.array(pos, dtype=float), velocities=np.array(vel, dtype=float),
                        accelerations=np.array(acc, dtype=float), release_index=k, release_time=float(time[k]),
                        command_time=meta.get("command_time"),
-                       planned_landing=None if meta.get("planned_landing") is None else np.array(meta["planned_landing"]))
+                       planned_landing=(None if meta.get("planned_landing") is None
+                                        else np.array(meta["planned_landing"])))

@@ -70,7 +70,7 @@ class Stream:
     def n(self) -> int:
         return self.positions.shape[1]
 
-    def with_commands(self, positions, velocities) -> "Stream":
+    def with_commands(self, positions, velocities) -> Stream:
         """The same grid with other position and velocity commands (e.g. a corrected stream)."""
         return Stream(rate=self.rate, time=self.time, offset=self.offset, positions=positions,
                       velocities=velocities, accelerations=self.accelerations,
@@ -145,7 +145,8 @@ class SampledTrajectory:
         x2, x3, x4, x5 = x ** 2, x ** 3, x ** 4, x ** 5
         basis = ((1 - 10 * x3 + 15 * x4 - 6 * x5, x - 6 * x3 + 8 * x4 - 3 * x5, 0.5 * (x2 - 3 * x3 + 3 * x4 - x5),
                   10 * x3 - 15 * x4 + 6 * x5, -4 * x3 + 7 * x4 - 3 * x5, 0.5 * (x3 - 2 * x4 + x5)),
-                 (-30 * x2 + 60 * x3 - 30 * x4, 1 - 18 * x2 + 32 * x3 - 15 * x4, 0.5 * (2 * x - 9 * x2 + 12 * x3 - 5 * x4),
+                 (-30 * x2 + 60 * x3 - 30 * x4, 1 - 18 * x2 + 32 * x3 - 15 * x4,
+                  0.5 * (2 * x - 9 * x2 + 12 * x3 - 5 * x4),
                   30 * x2 - 60 * x3 + 30 * x4, -12 * x2 + 28 * x3 - 15 * x4, 0.5 * (3 * x2 - 8 * x3 + 5 * x4)),
                  (-60 * x + 180 * x2 - 120 * x3, -36 * x + 96 * x2 - 60 * x3, 0.5 * (2 - 18 * x + 36 * x2 - 20 * x3),
                   60 * x - 180 * x2 + 120 * x3, -24 * x + 84 * x2 - 60 * x3, 0.5 * (6 * x - 24 * x2 + 20 * x3)))

@@ -86,6 +86,7 @@ import math
 import time
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -284,7 +285,7 @@ def release_landing(chain, flight: FlightModel, x) -> ReleaseLanding:
     """Landing point, its exact gradient and its timing rate for one state x (2n,) of ``chain``."""
     x = np.asarray(x, dtype=float)
     n = x.shape[0] // 2
-    p, v, J, dv, w, dw, A = _release_kinematics(*chain.arrays, x[:n], x[n:])
+    p, v, J, dv, w, dw, A = _release_kinematics(*chain.arrays, x[:n], x[n:])  # type: ignore[call-arg]  # numba's Dispatcher hides the signature
     lg = flight.landing_gradient(p, v, w)
     d_dq = lg.d_dp @ J + lg.d_dv @ dv + lg.d_dw @ dw
     d_dqdot = lg.d_dv @ J + lg.d_dw @ A
@@ -351,7 +352,8 @@ class RayReach:
         return self.greatest is not None
 
     def contains(self, distance: float, tol: float = 1e-6) -> bool:
-        return self.reachable and self.least - tol <= distance <= self.greatest + tol
+        return (self.least is not None and self.greatest is not None  # self.reachable
+                and self.least - tol <= distance <= self.greatest + tol)
 
     def to_dict(self) -> dict:
         return {"azimuth": self.azimuth, "azimuth_deg": math.degrees(self.azimuth),
@@ -379,9 +381,9 @@ class AimResult:
     release velocity's direction; times the standard deviation of the release-time error it
     predicts the along-throw spread of small errors, spec section 8); speed_scale_rate (2,) [m]:
     the landing shift per unit joint-speed scale error s (qdot -> (1 + s) qdot), ``(dd/dqdot) qdot``
-    (equal to ``(dd/dv) Jv qdot`` for a spin-free flight); criterion: how it was chosen; value: the criterion's value (duration
-    criterion: s + tie-break [s]; timing: |dd/dt|^2 [m^2/s^2]); starts: local solves run; hits:
-    how many of them hit; iterations: SLSQP iterations of the chosen run; solve_time [s].
+    (equal to ``(dd/dv) Jv qdot`` for a spin-free flight); criterion: how it was chosen; value: the
+    criterion's value (duration criterion: s + tie-break [s]; timing: |dd/dt|^2 [m^2/s^2]); starts:
+    local solves run; hits: how many of them hit; iterations: SLSQP iterations of the chosen run; solve_time [s].
     """
 
     target: tuple
@@ -510,6 +512,7 @@ class Aimer:
         if not self.yaw:
             return X, L
         lim = self.problem.limits
+        assert lim.accel is not None  # aiming plans trajectories: KTOP limits
         dq1 = displacement(X[:, self.n], lim.accel[0], None if lim.jerk is None else lim.jerk[0])
         lo, hi = lim.q_min[0] + dq1, lim.q_max[0] - dq1
         turn = _wrap(azimuth - np.arctan2(L[:, 1], L[:, 0]))
@@ -542,7 +545,7 @@ class Aimer:
         size = 2 * n + (1 if duration else 0)
         has_jerk = lim.jerk is not None
         jerk = lim.jerk if has_jerk else np.ones(n)
-        cache = {}
+        cache: dict[Any, Any] = {}
 
         def evaluate(y):
             key = y.tobytes()
@@ -656,8 +659,8 @@ class Aimer:
             reach = self.ray_reach(math.atan2(target[1], target[0]))
             if reach.contains(float(np.hypot(*target))):
                 # the ray's extreme throws bracket the target: start from them
-                for g in (reach.greatest_x, reach.least_x):
-                    x, it = self._solve_one(np.array(g), target, criterion)
+                for gx in (reach.greatest_x, reach.least_x):
+                    x, it = self._solve_one(np.array(gx), target, criterion)
                     tried += 1
                     hit, miss, value = self._judge(x, target, criterion)
                     if hit and (best is None or value < best[2]):
@@ -711,6 +714,7 @@ class Aimer:
             return RayReach(azimuth, None, None)
         great = great or least
         least = least or great
+        assert great is not None and least is not None  # not both None (returned above)
         if least[0] > great[0]:
             least, great = great, least
         return RayReach(azimuth, least[0], great[0], tuple(least[1]), tuple(great[1]))

@@ -10,13 +10,14 @@ computed with (kept bit for bit: the same guesses, the same calls).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
 
 from simthrow.errors import InputError
-from simthrow.optimize import _sqp
 from simthrow.model.limits import max_speed_for_displacement
+from simthrow.optimize import _sqp
 from simthrow.optimize.problems import Objective, ThrowProblem
 
 # (objective, reach constraint Eq. 13, guess strategy, population size)
@@ -138,9 +139,9 @@ def solve_local(problem: ThrowProblem, x0, *, local: str = DEFAULT_LOCAL, maxite
         f, g = problem.value_and_gradient_one(x)
         return -f, -g
 
-    constraints = ()
+    constraints: tuple[dict[str, Any], ...] = ()
     if problem.has_constraints:
-        ccache = {}
+        ccache: dict[str, Any] = {}
 
         def cons(x):
             key = x.tobytes()

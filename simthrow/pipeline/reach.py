@@ -136,6 +136,7 @@ def reach(arm: Arm, config: ThrowConfig = ThrowConfig(), *, azimuths: int = DEFA
         sens = np.array([s for part in parts for s in part], dtype=float).reshape(-1, 2)
         robust, plain = sens[:, 0], sens[:, 1]
     lim = aimer.problem.limits
+    assert lim.accel is not None  # the aimer's problem is a KTOP
     return ReachMap(arm=arm.name, azimuths=az, least=bounds[:, 0], greatest=bounds[:, 1], planar=aimer.planar,
                     map_targets=targets, map_robust=robust, map_plain=plain, accel=tuple(lim.accel),
                     jerk=None if lim.jerk is None else tuple(lim.jerk), flight=flight.to_dict(),
@@ -145,10 +146,11 @@ def reach(arm: Arm, config: ThrowConfig = ThrowConfig(), *, azimuths: int = DEFA
 def reach_plot(rm: ReachMap) -> bytes:
     """PNG: the reach boundary and, where computed, the timing sensitivity of the robust and of the
     default throw at the map targets (colour, m/s)."""
+    import io
+
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
-    import io
 
     have_map = len(rm.map_targets) > 0
     fig = Figure(figsize=(11.0 if have_map else 6.0, 5.0), dpi=100, layout="constrained")

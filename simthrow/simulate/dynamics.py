@@ -47,7 +47,8 @@ class TorqueReport:
     worst_ratio: float | None
 
     def to_dict(self) -> dict:
-        lim = None if self.torque_limit is None else [None if not np.isfinite(x) else float(x) for x in self.torque_limit]
+        lim = (None if self.torque_limit is None
+               else [None if not np.isfinite(x) else float(x) for x in self.torque_limit])
         return {"peak_torque": [float(x) for x in self.peak_torque],
                 "peak_power": [float(x) for x in self.peak_power],
                 "torque_limit": lim, "within_torque_limits": bool(self.within_limits),
@@ -92,7 +93,7 @@ class InverseDynamics:
         self._jac = (np.zeros((3, model.nv)), np.zeros((3, model.nv)))
 
     @classmethod
-    def for_arm(cls, arm: Arm) -> "InverseDynamics":
+    def for_arm(cls, arm: Arm) -> InverseDynamics:
         """Inverse dynamics of the arm's throwing scene at its own timestep
         (:func:`simthrow.model.scene.build_scene`)."""
         return cls(build_scene(arm))
