@@ -18,12 +18,13 @@ import sys
 
 import numpy as np
 from scipy.optimize import minimize
-from _machine import load, load_line, with_machine
 from tqdm import tqdm
 
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import optimize, problem_for
 from simthrow.optimize.solvers import initial_guess, solve_local
+
+from _machine import load, load_line, with_machine
 
 
 def gradient_flow(prob, X, steps=4000, rate=0.01):
@@ -53,7 +54,8 @@ def main(argv=None) -> int:
         f, g = prob.value_and_gradient_one(x)
         return -f, -g
 
-    finals = {loc: np.array([solve_local(prob, x, local=loc).f for x in tqdm(X, desc=loc, leave=False, file=sys.stderr)])
+    finals = {loc: np.array([solve_local(prob, x, local=loc).f
+                             for x in tqdm(X, desc=loc, leave=False, file=sys.stderr)])
               for loc in ("slsqp", "sqp")}
     for method in ("L-BFGS-B", "TNC"):
         finals[method.lower()] = np.array([-minimize(neg, x, jac=True, method=method, bounds=bounds).fun

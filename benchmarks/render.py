@@ -39,7 +39,6 @@ import simthrow  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
 # isort: split
 import mujoco
 import numpy as np
-from _machine import load, load_line, with_machine
 
 from simthrow.flight.vacuum import G, flight_time, landing_point
 from simthrow.model.arm import Arm
@@ -49,6 +48,8 @@ from simthrow.render.camera import CameraView
 from simthrow.render.frames import default_workers
 from simthrow.render.video import prepare_frames, render_throw
 from simthrow.trajectory.throw import plan_throw
+
+from _machine import load, load_line, with_machine
 
 RELEASE_STATES = {
     # KTOP optima with qddot_max = 10 rad/s^2 on every joint (simthrow ktop --arm NAME --accel 10).
@@ -214,7 +215,8 @@ def main(argv=None) -> int:
                   f"bare renderer {r['bare_fps']:6.1f} frame/s ({r['bare_exact_buffer_fps']:.1f} with a frame-sized "
                   f"buffer), {r['bare_cpu_ms_per_frame']:.0f} ms CPU per frame")
             for w in r["render_throw"]:
-                print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '} ({w['parallel']:9s})  "
+                print(f"      render_throw, {w['workers']} worker{'s' if w['workers'] > 1 else ' '} "
+                      f"({w['parallel']:9s})  "
                       f"{w['seconds']:6.2f} s  {w['fps']:6.1f} frame/s  {w['speedup_vs_bare']:5.2f}x bare  "
                       f"({w['realtime_factor']:.2f}x real time), {w['cpu_ms_per_frame']:.0f} ms CPU per frame")
     return 0

@@ -6,13 +6,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from simthrow.model.arm import Arm
-from simthrow.simulate.dynamics import InverseDynamics, torque_limits, trajectory_torques
 from simthrow.errors import LimitError
-from simthrow.pipeline.torque_feasible import farthest_torque_feasible
+from simthrow.model.arm import Arm
 from simthrow.model.limits import resolve_limits
-from simthrow.trajectory.throw import plan_throw
 from simthrow.optimize.solve import optimize
+from simthrow.pipeline.torque_feasible import farthest_torque_feasible
+from simthrow.simulate.dynamics import InverseDynamics, torque_limits, trajectory_torques
+from simthrow.trajectory.throw import plan_throw
 
 
 def potential_energy(model, qadr, q, skip_body, g=9.81):
@@ -38,7 +38,8 @@ def test_static_torques_are_the_gradient_of_potential_energy(name, rng):
         q = rng.uniform(arm.limits.q_min, arm.limits.q_max) * 0.8
         tau = inv.torques(q, np.zeros(arm.n), np.zeros(arm.n), True)[0]
         h = 1e-6
-        grad = np.array([(potential_energy(model, qadr, q + h * e, ball) - potential_energy(model, qadr, q - h * e, ball)) / (2 * h)
+        grad = np.array([(potential_energy(model, qadr, q + h * e, ball)
+                          - potential_energy(model, qadr, q - h * e, ball)) / (2 * h)
                          for e in np.eye(arm.n)])
         np.testing.assert_allclose(tau, grad, atol=1e-6)
 

@@ -10,8 +10,14 @@ from simthrow.errors import InputError
 from simthrow.flight.vacuum import VACUUM
 from simthrow.model.arm import Arm
 from simthrow.optimize.solve import optimize
-from simthrow.simulate.release import (ReleaseTiming, held_ball_state, hermite, landings_from,
-                                       release_sensitivity, trajectory_sensitivity)
+from simthrow.simulate.release import (
+    ReleaseTiming,
+    held_ball_state,
+    hermite,
+    landings_from,
+    release_sensitivity,
+    trajectory_sensitivity,
+)
 from simthrow.simulate.rollout import simulate
 from simthrow.trajectory.throw import plan_throw
 
@@ -186,7 +192,10 @@ def test_validate_reports_the_release_and_the_compensation_removes_the_latency(c
 
     assert main(["validate", "--arm", "rr", "--release-latency", "0.05", "--json"]) == 1  # lands far off
     late = json.loads(capsys.readouterr().out)
-    assert set(late["release"]) == {"latency", "jitter", "compensated", "command_time", "actual_release_time"}
+    # the five keys, and with a latency the landing error with and without compensation
+    assert set(late["release"]) == {"latency", "jitter", "compensated", "command_time", "actual_release_time",
+                                    "landing_error_compensated", "landing_error_uncompensated"}
+    assert late["release"]["landing_error_uncompensated"] == late["landing_error"]
     assert late["release"]["actual_release_time"] == pytest.approx(late["trajectory"]["release_time"] + 0.05, abs=1e-12)
     assert late["landing_error"] > 0.1
     assert main(["validate", "--arm", "rr", "--release-latency", "0.05", "--compensate", "--json"]) == 0
@@ -197,7 +206,8 @@ def test_validate_reports_the_release_and_the_compensation_removes_the_latency(c
     # a jitter is drawn from the seed: the same seed gives the same release
     runs = []
     for _ in range(2):
-        assert main(["validate", "--arm", "rr", "--release-jitter", "0.001", "--seed", "3", "--json", "--tolerance", "1e4"]) == 0
+        assert main(["validate", "--arm", "rr", "--release-jitter", "0.001", "--seed", "3", "--json",
+                     "--tolerance", "1e4"]) == 0
         runs.append(json.loads(capsys.readouterr().out)["release"]["actual_release_time"])
     assert runs[0] == runs[1] != comp["trajectory"]["release_time"]
 

@@ -9,8 +9,20 @@ import pytest
 from simthrow.errors import InputError, ModelError
 from simthrow.model.arm import Arm, builtin_model_path, load_spec, mjcf_dir, shipped_arms
 from simthrow.model.kinematics import SerialChain
-from simthrow.model.scene import (BALL_BODY, BALL_JOINT, CAMERA, FLOOR, GRIP, GRIP_SOLIMP, LIGHT, Fluid,
-                                  build_scene, find_ball, grip_solref, reach)
+from simthrow.model.scene import (
+    BALL_BODY,
+    BALL_JOINT,
+    CAMERA,
+    FLOOR,
+    GRIP,
+    GRIP_SOLIMP,
+    LIGHT,
+    Fluid,
+    build_scene,
+    find_ball,
+    grip_solref,
+    reach,
+)
 
 SITE = "ball_site"
 SHIPPED_ARMS = shipped_arms()
@@ -145,7 +157,8 @@ def test_scene_file_compiles_to_the_scene_the_code_builds(shipped, name):
     assert _names(from_file) == _names(built)
     for group in ("opt",):
         for field in ("timestep", "integrator", "gravity", "density", "viscosity"):
-            np.testing.assert_array_equal(getattr(getattr(from_file, group), field), getattr(getattr(built, group), field))
+            np.testing.assert_array_equal(getattr(getattr(from_file, group), field),
+                                          getattr(getattr(built, group), field))
     for field in ("ambient", "diffuse"):
         np.testing.assert_array_equal(getattr(from_file.vis.headlight, field), getattr(built.vis.headlight, field))
     assert from_file.vis.global_.offwidth == built.vis.global_.offwidth

@@ -13,6 +13,7 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -342,7 +343,7 @@ def write_ktop_sweeps(out_dir, sweeps, suffix: str = "") -> list:
     written = []
     for s in sweeps:
         written += write_record(out_dir, _sweep_stem(s) + suffix, s, ktop_sweep_rows(s))
-    by_arm = {}
+    by_arm: dict[str, list[Any]] = {}
     for s in sweeps:
         by_arm.setdefault(s.arm, []).append(s)
     for arm, group in by_arm.items():
@@ -542,15 +543,15 @@ def results_page(out_dir: Path, page: Path, *, rsop=(), sweeps=(), rr=None, sixr
                   "*feasible*: only states that meet Eq. 16 (the model's conditions, `--guesses feasible`). "
                   "*RSOP guess* is one local KTOP solve started from the RSOP optimum (the same under both). "
                   "Trials ending outside the limits count as distance 0.", ""]
-        by_arm = {}
+        by_arm: dict[str, list[Any]] = {}
         for sw in sweeps:
             by_arm.setdefault(sw.arm, []).append(sw)
-        model = {}
+        model_sweeps: dict[str, list[Any]] = {}
         for sw in sweeps_model:
-            model.setdefault(sw.arm, []).append(sw)
+            model_sweeps.setdefault(sw.arm, []).append(sw)
         for arm, group in by_arm.items():
             lines += [f"### {arm.upper()} arm (RSOP optimum {group[0].rsop_optimum:.4f} m)", ""]
-            for sw in group + model.get(arm, []):
+            for sw in group + model_sweeps.get(arm, []):
                 title = "acceleration limit only" if sw.jerk is None else f"with jerk limit {sw.jerk:g} rad/s^3"
                 if sweeps_model:
                     title += f", {sw.guesses} guesses, Average guess {_GUESS_TEXT[sw.average_guess_kind]}"

@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
-from simthrow.model.arm import BUILTIN_ARMS, Arm
-from simthrow.io import atomic_write
 from simthrow.experiments import report
 from simthrow.experiments.design import rr_design, sixr_design
 from simthrow.experiments.global_compare import compare_global
 from simthrow.experiments.ktop import STUDY_ACCELS, ktop_sweep
 from simthrow.experiments.pendulum import pendulum_curves
 from simthrow.experiments.rsop import STUDY_TRIALS, rsop_table
+from simthrow.io import atomic_write
+from simthrow.model.arm import BUILTIN_ARMS, Arm
 
 SUITE_JERK = 10.0
 """Jerk limit [rad/s^3] of the jerk-limited KTOP sweep on the results page (not from the study: a
@@ -35,7 +36,7 @@ def run_all(out_dir: str | Path, page: str | Path | None = None, *, trials: int 
     Returns the records by experiment. local: the local solver of the procedure trials, the KTOP
     sweeps and the comparison ("sqp" or "slsqp"; the design studies use the default solve)."""
     out_dir = report.prepare_out_dir(out_dir)
-    kw = dict(seed=seed, jobs=jobs, backend=backend, scheduler=scheduler, progress=progress)
+    kw: dict[str, Any] = dict(seed=seed, jobs=jobs, backend=backend, scheduler=scheduler, progress=progress)
     built = [Arm.builtin(a) for a in arms]
     tables = [rsop_table(a, trials=trials, local=local, bounds="study", average_guess="own", **kw) for a in built]
     tables_model = [rsop_table(a, trials=trials, local=local, bounds="model", average_guess="eq11", **kw)

@@ -29,10 +29,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simthrow.optimize.problems import ThrowProblem
-from simthrow.optimize.problems import ProblemKind
-from simthrow.optimize.solvers import (warm_up, DEFAULT_LOCAL, PROCEDURES, LocalResult, check_local, check_procedure,
-                                       initial_guess, procedure_problem, run_procedure, solve_local)
+from simthrow.optimize.problems import ProblemKind, ThrowProblem
+from simthrow.optimize.solvers import (
+    DEFAULT_LOCAL,
+    PROCEDURES,
+    LocalResult,
+    check_local,
+    check_procedure,
+    initial_guess,
+    procedure_problem,
+    run_procedure,
+    solve_local,
+    warm_up,
+)
 from simthrow.parallel import trial_rng
 
 SUCCESS_TOLERANCE = 0.05
@@ -156,4 +165,5 @@ def measure(outcomes: np.ndarray, tolerance: float = SUCCESS_TOLERANCE) -> Batch
                          success_pct=float(100.0 * success.mean()), time_ms=float(times.mean()),
                          time_ms_median=float(np.median(times)), iterations=float(outcomes[:, 3].mean()),
                          infeasible=int((~feasible).sum()), trials=len(dist),
-                         average_guess_objective=float(outcomes[:, 6].mean()) if outcomes.shape[1] > 6 else float("nan"))
+                         average_guess_objective=(float(outcomes[:, 6].mean()) if outcomes.shape[1] > 6
+                                                  else float("nan")))

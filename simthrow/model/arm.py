@@ -17,6 +17,7 @@ from __future__ import annotations
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -117,7 +118,7 @@ def read_side_file(path: str | Path) -> SideLimits:
     joints = data.get("joints", {})
     if not isinstance(joints, dict):
         raise LimitError(f"limit file {str(path)!r}: [joints] must be a table of joint names")
-    out = {"velocity": {}, "accel": {}, "jerk": {}}
+    out: dict[str, dict[str, Any]] = {"velocity": {}, "accel": {}, "jerk": {}}
     for jname, table in joints.items():
         if not isinstance(table, dict):
             raise LimitError(f"limit file {str(path)!r}: joints.{jname} must be a table")
@@ -166,7 +167,8 @@ class Arm:
         state = dict(self.__dict__)
         spec = state.pop("spec")
         from_file = state.pop("_spec_is_file", False) and self.path is not None
-        state["spec_source"] = None if spec is None else ("file", str(self.path)) if from_file else ("xml", spec.to_xml())
+        state["spec_source"] = (None if spec is None else ("file", str(self.path)) if from_file
+                                else ("xml", spec.to_xml()))
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -199,7 +201,7 @@ class Arm:
         return bool(axes_y and in_plane)
 
     @classmethod
-    def builtin(cls, name: str) -> "Arm":
+    def builtin(cls, name: str) -> Arm:
         """One of the shipped arms, by name ('rr', 'rrr', '6r', or another model in mjcf/)."""
         path = builtin_model_path(name)
         site = BUILTIN_SITE if name in BUILTIN_ARMS else None
@@ -207,7 +209,7 @@ class Arm:
 
     @classmethod
     def from_file(cls, path: str | Path, site: str | None = None, name: str | None = None,
-                  limits_file: str | Path | None = None) -> "Arm":
+                  limits_file: str | Path | None = None) -> Arm:
         """An arm from an MJCF file; limits from the model and its side file (or ``limits_file``)."""
         path = Path(path)
         spec = load_spec(path)
@@ -222,7 +224,7 @@ class Arm:
 
     @classmethod
     def from_spec(cls, spec: mujoco.MjSpec, site: str, name: str = "arm", side: SideLimits | None = None,
-                  path: Path | None = None) -> "Arm":
+                  path: Path | None = None) -> Arm:
         """An arm from an (edited) MjSpec, e.g. a design-study variant."""
         model = compile_spec(spec, f"model {name!r}")
         chain = SerialChain(model, site)

@@ -59,15 +59,20 @@ import mujoco
 import numpy as np
 
 from simthrow.errors import InputError, SimulationError
-from simthrow.parallel import batch_size, batches, default_jobs, run_tasks, trial_rng
 from simthrow.flight.base import FlightModel
 from simthrow.flight.vacuum import VACUUM
 from simthrow.io import atomic_write, jsonable
 from simthrow.model.arm import Arm
 from simthrow.model.scene import build_scene
-from simthrow.simulate.release import (ReleaseSensitivity, ReleaseTiming, ball_flight_model,
-                                       held_ball_state, trajectory_sensitivity)
+from simthrow.parallel import batch_size, batches, default_jobs, run_tasks, trial_rng
 from simthrow.simulate.crossing import hermite_crossing
+from simthrow.simulate.release import (
+    ReleaseSensitivity,
+    ReleaseTiming,
+    ball_flight_model,
+    held_ball_state,
+    trajectory_sensitivity,
+)
 from simthrow.simulate.rollout import Rollout, simulate
 
 FLIGHTS = ("mujoco", "model")
@@ -248,7 +253,8 @@ def robustness(arm: Arm, trajectory, planned_landing, *, jitter: float, speed_er
     nominal = t_r + mean_delay + (1.0 + s) * dt
     kwargs = dict(rollout_kwargs or {})
     if "scene" not in kwargs:
-        kwargs["scene"] = build_scene(arm, timestep=kwargs.pop("timestep", None), integrator=kwargs.pop("integrator", None))
+        kwargs["scene"] = build_scene(arm, timestep=kwargs.pop("timestep", None),
+                                      integrator=kwargs.pop("integrator", None))
     h = kwargs["scene"].timestep
     settle = max(0.05, float(-nominal.min()) + 2 * h)  # the rollout starts before the earliest release
     rollout = simulate(arm, trajectory, release_time=float(nominal.max()) + 2 * h, settle=settle, **kwargs)
@@ -295,7 +301,8 @@ def check_plot_path(path) -> Path:
     path = Path(path)
     ext = path.suffix.lower().lstrip(".")
     if ext not in PLOT_FORMATS:
-        raise InputError(f"plot {str(path)!r}: unknown extension; use one of {', '.join('.' + f for f in PLOT_FORMATS)}")
+        raise InputError(f"plot {str(path)!r}: unknown extension; "
+                         f"use one of {', '.join('.' + f for f in PLOT_FORMATS)}")
     if not path.parent.resolve().is_dir():
         raise InputError(f"plot {str(path)!r}: folder {str(path.parent)!r} does not exist")
     return path

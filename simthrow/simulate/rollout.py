@@ -26,8 +26,9 @@ unit-inertia double integrator on every joint: natural frequency ``Gains.frequen
 
 The rigid-ball inverse dynamics (:class:`simthrow.simulate.dynamics.InverseDynamics`, which also gives the
 torque report) is ``mj_inverse`` of a copy of the model whose holder link carries the ball's mass
-and inertia lumped in, with the weld off so the ball's own free joint decouples. The weld itself is soft, so the ball really lags the site by a few micrometres; that
-difference is left to the feedback (and shows as the ball-versus-site error at release).
+and inertia lumped in, with the weld off so the ball's own free joint decouples. The weld itself
+is soft, so the ball really lags the site by a few micrometres; that difference is left to the
+feedback (and shows as the ball-versus-site error at release).
 
 Release
 -------
@@ -74,19 +75,24 @@ from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 
+from simthrow.errors import InputError, ModelError, SimthrowError, SimulationError
 from simthrow.model.arm import Arm
+from simthrow.model.motors import chain_motors, torque_limits
+from simthrow.model.rotations import quat_to_mat
+from simthrow.model.scene import INTEGRATORS, BallScene, ThrowScene, build_scene  # noqa: F401 (INTEGRATORS: re-exported)
 from simthrow.simulate.crossing import hermite_crossing
 from simthrow.simulate.dynamics import InverseDynamics
-from simthrow.errors import InputError, ModelError, SimthrowError, SimulationError
-from simthrow.model.rotations import quat_to_mat
-from simthrow.model.motors import chain_motors, torque_limits
-from simthrow.model.scene import INTEGRATORS, BallScene, ThrowScene, build_scene  # noqa: F401 (INTEGRATORS: re-exported)
 from simthrow.trajectory.throw import ThrowTrajectory
+
+if TYPE_CHECKING:  # the export stage imports this module at run time
+    from simthrow.export.stream import SampledTrajectory
 
 _RESIDUAL_TOL = 1e-9  # [m, rad] weld residual allowed at the start (the ball is placed in the grip)
 
@@ -129,8 +135,9 @@ class Rollout:
     Release: ``release_time`` [s] and ``release_index``, the row at the start of the step in which
     the weld lets go (at that row itself unless the release splits that step); the chain's joint
     state (``release_joint_q``, ``release_joint_qd``) and the ball's free-joint state
-    (``release_ball_qpos`` (7,), ``release_ball_qvel`` (6,)) at that instant; the ball centre's position [m] and velocity
-    [m/s] there (``ball_release_*``), the site's (``site_release_*``, from the simulated joint state).
+    (``release_ball_qpos`` (7,), ``release_ball_qvel`` (6,)) at that instant; the ball centre's
+    position [m] and velocity [m/s] there (``ball_release_*``), the site's (``site_release_*``, from
+    the simulated joint state).
     Landing: ``landing_time`` [s] (trajectory time), ``landing_point`` (2,) [m] on z = 0,
     ``landing_index``: the row at the start of the step in which the ball lands.
     """
@@ -229,7 +236,7 @@ step, step-average acceleration) or "start" (reference state and acceleration at
 naive zero-order hold; kept to measure the difference, see docs/validation.md)."""
 
 
-def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None = None,
+def simulate(arm: Arm, trajectory: ThrowTrajectory | SampledTrajectory, *, scene: ThrowScene | None = None,
              timestep: float | None = None, integrator: str | None = None, release_offset: int = 0,
              gains: Gains = Gains(), feedforward: str = "midpoint", settle: float = 0.05,
              max_flight: float = 10.0, release_time: float | None = None, controller=None, stream=None,
@@ -341,8 +348,14 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory, *, scene: ThrowScene | None 
     kp, kd = gains.kp, gains.kd
     gravity = model.opt.gravity.copy()
     in_air = model.opt.density > 0 or model.opt.viscosity > 0  # MuJoCo's fluid forces act on the ball
-    ball_release = site_release = landing = joint_release = t_release = z_prev = None
-    flight_start = None  # (trajectory time, ball centre position, velocity) at the start of the free step
+    # Set by let_go below, a closure whose assignments mypy cannot follow: hence Any, not Optional.
+    ball_release: Any = None
+    site_release: Any = None
+    landing: Any = None
+    joint_release: Any = None
+    t_release: float | None = None
+    z_prev: Any = None
+    flight_start: Any = None  # (trajectory time, ball centre position, velocity) at the start of the free step
     q_rel = np.asarray(trajectory.q_release, dtype=float)
     qd_rel = np.asarray(trajectory.qdot_release, dtype=float)
     qd_rel2 = float(qd_rel @ qd_rel)
@@ -459,9 +472,9 @@ def _check_grip_residual(data, ball: BallScene) -> None:
 
 
 @contextlib.contextmanager
-def _captured_warnings():
+def _captured_warnings() -> Iterator[list[str]]:
     """Collect MuJoCo's warning texts instead of printing them (stdout may carry JSON)."""
-    texts: list = []
+    texts: list[str] = []
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(texts.append)
     try:
