@@ -145,8 +145,6 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", action="append", type=int, metavar="N",
                         help=f"render_throw's rendering processes (repeatable; default 1 and {default_workers()}, "
                         "all CPUs)")
-    parser.add_argument("--parallel", action="append", choices=("threads", "processes"),
-                        help="how several workers render (repeatable; default threads and processes)")
     parser.add_argument("--worker-lp-threads", type=int, metavar="T",
                         help="LP_NUM_THREADS (llvmpipe's rasteriser threads) of the worker processes "
                         "(default: CPUs // workers); this process keeps its own")
@@ -155,8 +153,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     sizes = args.size or [(320, 240), (640, 480), (1280, 720)]
     worker_counts = args.workers or sorted({1, default_workers()})
-    modes = args.parallel or ["threads", "processes"]
-    settings = [(w, "serial" if w == 1 else mode) for w in worker_counts for mode in (["serial"] if w == 1 else modes)]
+    settings = [(w, "serial" if w == 1 else "processes") for w in worker_counts]
     repeat = max(1, args.repeat)
 
     arm = Arm.builtin(args.arm)
@@ -190,7 +187,7 @@ def main(argv=None) -> int:
                 for _ in range(repeat):
                     start, c0 = time.perf_counter(), cpu_seconds()
                     info = render_throw(scene, times, qpos, path, width=width, height=height, workers=workers,
-                                        parallel="threads" if mode == "serial" else mode, **options)
+                                        **options)
                     if time.perf_counter() - start < wall:
                         wall, cpu = time.perf_counter() - start, cpu_seconds() - c0
                 row["render_throw"].append({"workers": workers, "parallel": mode, "seconds": round(wall, 3),

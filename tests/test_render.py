@@ -285,13 +285,11 @@ def draw_all(model, frames, workers, **kw):
         return np.array([f.copy() for f in source.frames(frames)])
 
 
-@pytest.mark.parametrize("workers, parallel, local", [(2, "threads", False), (3, "threads", False),
-                                                     (2, "processes", False), (3, "processes", False),
-                                                     (2, "processes", True)])
-def test_parallel_lanes_draw_the_serial_frames_pixel_for_pixel_in_order(throw_frames, workers, parallel, local):
+@pytest.mark.parametrize("workers, local", [(2, False), (3, False), (2, True)])
+def test_parallel_lanes_draw_the_serial_frames_pixel_for_pixel_in_order(throw_frames, workers, local):
     model, frames = throw_frames
     serial = draw_all(model, frames, 1)
-    parallel = draw_all(model, frames, workers, parallel=parallel, local=local)
+    parallel = draw_all(model, frames, workers, local=local)
     assert serial.shape == (frames.frames, 120, 160, 3)
     # Not a frozen picture (which any order would reproduce): consecutive flight frames differ.
     assert np.all(np.abs(np.diff(serial[:20].astype(int), axis=0)).sum(axis=(1, 2, 3)) > 0)
@@ -303,10 +301,8 @@ def test_a_parallel_and_a_serial_video_decode_to_the_same_frames(rr, tmp_path):
     kw = dict(release_time=0.0, planned_landing=landing, simulated_landing=landing, fps=15, **SMALL)
     one = render_throw(rr, times, qpos, tmp_path / "one.mp4", workers=1, **kw)
     two = render_throw(rr, times, qpos, tmp_path / "two.mp4", workers=2, **kw)
-    threads = render_throw(rr, times, qpos, tmp_path / "threads.mp4", workers=2, parallel="threads", **kw)
     assert (one.workers, two.workers) == (1, 2)
     assert np.array_equal(read_video(one.path)[1], read_video(two.path)[1])
-    assert np.array_equal(read_video(one.path)[1], read_video(threads.path)[1])
 
 
 def test_held_frames_are_repeats_with_the_pixels_of_a_fresh_render(throw_frames):
@@ -344,12 +340,12 @@ def test_the_off_screen_buffer_size_does_not_change_the_pixels(rr, throw_frames)
         big.close()
 
 
-@pytest.mark.parametrize("parallel, local", [("threads", False), ("processes", False), ("processes", True)])
-def test_a_failing_lane_raises_a_render_error_with_its_reason(throw_frames, parallel, local):
+@pytest.mark.parametrize("local", [False, True])
+def test_a_failing_lane_raises_a_render_error_with_its_reason(throw_frames, local):
     model, frames = throw_frames
     broken = dataclasses.replace(frames, camera="no_such_camera")
     with pytest.raises(RenderError, match="no_such_camera"):
-        draw_all(model, broken, 2, parallel=parallel, local=local)
+        draw_all(model, broken, 2, local=local)
 
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, True, 65])
@@ -357,13 +353,6 @@ def test_render_throw_rejects_a_bad_worker_count(rr, tmp_path, workers):
     times, qpos, _ = parabola_rollout(rr)
     with pytest.raises(RenderError, match="workers"):
         render_throw(rr, times, qpos, tmp_path / "a.mp4", workers=workers, **SMALL)
-
-
-def test_render_throw_rejects_an_unknown_way_of_running_lanes(rr, tmp_path):
-    times, qpos, _ = parabola_rollout(rr)
-    with pytest.raises(RenderError, match="processes, threads"):
-        render_throw(rr, times, qpos, tmp_path / "a.mp4", workers=2, parallel="gpu", **SMALL)
-    assert list(tmp_path.iterdir()) == []
 
 
 def test_render_throw_shows_a_progress_bar_on_stderr_when_asked(rr, tmp_path, capsys):

@@ -14,7 +14,7 @@ rather than in contiguous chunks, so the frames come back in video order and eve
 to the end) and drawing the text on them. The caller takes the frames in order and hands them to
 the encoder, which runs in its own ffmpeg process; each lane renders ahead of it.
 
-- ``parallel="processes"`` (the default): the lanes are worker processes (and, with
+- The lanes are worker processes (and, with
   :data:`LOCAL_SHARE`, the calling process). They are started when the FrameSource is made,
   before the caller prepares the frames, so their start-up (Python, imports, the pickled model, an
   EGL context: about 0.5 s of CPU each) overlaps that work; each writes its finished RGB frames
@@ -23,14 +23,15 @@ the encoder, which runs in its own ffmpeg process; each lane renders ahead of it
   main script in every worker (so a script without an ``if __name__ == "__main__"`` guard would
   render recursively), and ``fork`` is unsafe once the calling process owns an EGL display (after
   any earlier render): the child inherits the display without llvmpipe's threads.
-- ``parallel="threads"``: the lanes are threads of the calling process. MuJoCo's bindings release
-  the GIL while they render, so the lanes overlap; they share the model and need no start-up
-  beyond their EGL contexts, but they share the calling process's llvmpipe and its threads.
+- Threads of the calling process, each with its own renderer (MuJoCo's bindings release the GIL
+  while they render), were tried and dropped: they share the process's llvmpipe, and in two of
+  about ten full test runs on a loaded machine their frames differed from the serial render's.
+  Worker processes have never differed.
 
-Measured on 2 cores (docs/rendering.md, Speed): without encoding, two thread lanes drew the frames
-of the 6R throw of benchmarks/render.py 1.08 to 1.14 times as fast as one, and two processes 0.97
-to 1.05 times; whole videos, with the encoding beside them, came out at 0.92 to 0.94 times the
-one-lane speed with threads and 0.95 to 1.0 times with processes. Processes are the default.
+Measured on 2 cores (docs/rendering.md, Speed): without encoding, two processes drew the frames
+of the 6R throw of benchmarks/render.py 0.97 to 1.05 times as fast as one lane; whole videos, with
+the encoding beside them, came out at 0.95 to 1.0 times the one-lane speed (threads: 0.92 to 0.94).
+llvmpipe already keeps both cores busy with one renderer, which leaves a second lane little to do.
 
 Repeated frames: a frame whose qpos, drawn trail segments and clock text equal the previous
 frame's is drawn by exactly the same calls, so its pixels are the previous frame's; it is not
@@ -40,8 +41,7 @@ frames of a 1.4 s throw with the default 0.5 s hold at 30 frame/s.
 Threads of llvmpipe: llvmpipe rasterises with ``LP_NUM_THREADS`` threads (default: one per CPU).
 With W worker processes each gets ``max(1, cpus // W)`` threads unless the environment sets
 ``LP_NUM_THREADS``, so W workers do not run W x cpus rasteriser threads on the same cores; the
-measurement behind this choice is in docs/rendering.md. Thread lanes share the calling process's
-llvmpipe, whose thread count is fixed when its first EGL context is made.
+measurement behind this choice is in docs/rendering.md.
 """
 
 from __future__ import annotations
@@ -239,10 +239,6 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-PARALLEL = ("processes", "threads")
-"""How several lanes render: worker processes, or threads of this process, each lane with its own
-renderer and EGL context (MuJoCo's bindings release the GIL while they render)."""
-
 LOCAL_SHARE = False
 """With processes, whether the calling process renders one lane itself beside W - 1 workers. It
 saves one worker's start-up (about 0.5 s of CPU: 4.3 s instead of 4.5 s for the 6R throw of
@@ -253,26 +249,19 @@ encodes on the same thread. Off by default."""
 
 class FrameSource:
     """Draws the frames of a FrameSet for one prepared model: in the calling thread (workers = 1),
-    or in ``workers`` lanes, threads of this process or worker processes (``parallel``), started
-    at construction so that they start up while the caller prepares the frames. Use as a context
-    manager; the lanes stop on exit."""
+    or in ``workers`` lanes (worker processes), started at construction so that they start up while
+    the caller prepares the frames. Use as a context manager; the lanes stop on exit."""
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1, *,
-                 parallel: str = "processes", local: bool = LOCAL_SHARE):
-        if parallel not in PARALLEL:
-            raise RenderError(f"parallel must be one of {', '.join(PARALLEL)}, got {parallel!r}")
+                 local: bool = LOCAL_SHARE):
         self.model, self.width, self.height = model, int(width), int(height)
         self.workers = max(1, int(workers))
-        self.parallel = parallel
-        self.local = (bool(local) and parallel == "processes") or self.workers == 1
+        self.local = bool(local) or self.workers == 1
         self._painter: FramePainter | None = None
         self._procs: list[Any] = []
         self._senders: list[Any] = []
-        self._threads = []
         self._used = False
-        if self.workers > 1 and parallel == "threads":
-            self._threads = [_ThreadLane(model, self.width, self.height) for _ in range(self.workers)]
-        elif self.workers > 1:
+        if self.workers > 1:
             self._start(self.workers - 1 if self.local else self.workers)
 
     def __enter__(self):
@@ -293,16 +282,6 @@ class FrameSource:
             self._used = True
         lanes = self.workers  # with local processes, lane 0 is this process
         lane = {k: n % lanes for n, k in enumerate(todo)}
-        if self._threads:
-            for i, thread in enumerate(self._threads):
-                thread.jobs.put((frames, todo[i::lanes]))
-            last = None
-            for k in range(frames.frames):
-                if source[k] == k:
-                    last = self._threads[lane[k]].take()
-                assert last is not None  # frame 0 is always drawn (source[0] == 0)
-                yield last
-            return
         offset = 1 if self.local else 0
         for p, sender in enumerate(self._senders):
             chunk = todo[p + offset::lanes]
@@ -331,9 +310,6 @@ class FrameSource:
         if self._painter is not None:
             self._painter.close()
             self._painter = None
-        for thread in self._threads:
-            thread.stop()
-        self._threads = []
         for sender in self._senders:
             sender.put(None)
         for proc in self._procs:
@@ -405,62 +381,6 @@ _worker()
 """A worker's program. The simthrow package is registered without running its __init__, which
 imports the whole library (numba, scipy, the solvers: about 0.5 s on a quiet core, more on a
 busy one); a worker needs only simthrow.render and simthrow.errors."""
-
-
-class _ThreadLane(threading.Thread):
-    """A lane in this process: makes its renderer at once, then draws the frame indices it is given
-    into a short queue (two frames ahead of the reader)."""
-
-    def __init__(self, model, width: int, height: int):
-        super().__init__(daemon=True)
-        self.model, self.width, self.height = model, width, height
-        self.jobs: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self.out: queue.Queue[Any] = queue.Queue(maxsize=2)
-        self._halt = threading.Event()
-        self.start()
-
-    def run(self) -> None:
-        painter = None
-        try:
-            painter = FramePainter(self.model, self.width, self.height)
-            job = self.jobs.get()
-            if job is None:
-                return
-            frames, chunk = job
-            for k in chunk:
-                if self._halt.is_set():
-                    return
-                self._put((b"F", painter.draw(frames, k)))
-        except Exception as exc:
-            self._put((b"E", _failure(exc)))
-        finally:
-            if painter is not None:
-                painter.close()
-
-    def _put(self, item) -> None:
-        while not self._halt.is_set():
-            try:
-                self.out.put(item, timeout=0.1)
-                return
-            except queue.Full:
-                pass
-
-    def take(self) -> np.ndarray:
-        while True:
-            try:
-                tag, value = self.out.get(timeout=0.5)
-                break
-            except queue.Empty:
-                if not self.is_alive() and self.out.empty():
-                    raise RenderError("a rendering thread stopped unexpectedly") from None
-        if tag == b"E":
-            raise RenderError(value)
-        return value
-
-    def stop(self) -> None:
-        self._halt.set()
-        self.jobs.put(None)
-        self.join()
 
 
 class _Sender(threading.Thread):

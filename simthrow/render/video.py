@@ -45,7 +45,6 @@ from simthrow.errors import RenderError, SimthrowError
 from simthrow.io import jsonable, publish, to_json
 from simthrow.render.camera import CameraView, fit_camera
 from simthrow.render.frames import (
-    PARALLEL,
     PLANNED_RGBA,
     SIMULATED_RGBA,
     TARGET_RGBA,
@@ -355,7 +354,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
                  fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
                  slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5,
-                 workers: int | None = None, parallel: str = "processes", progress: bool = False, target=None,
+                 workers: int | None = None, progress: bool = False, target=None,
                  target_radius: float = TARGET_RING_RADIUS) -> RenderInfo:
     """Render a rollout to a video file and return what was written.
 
@@ -367,8 +366,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     video seconds per simulated second (1 = real time, 4 = four times slower); camera: a model
     camera's name, or None for the automatic free camera; tail: hold of the final state [s of video];
     workers: rendering processes, this one included (None: one per CPU; 1 renders in this process
-    without starting any other); parallel: how several workers render, "processes" (worker
-    processes) or "threads" (threads of this process), each with its own renderer; progress: a
+    without starting any other; the others are worker processes); progress: a
     tqdm bar on stderr while the frames are rendered;
     target: (x, y) [m] of an aimed throw's target, drawn as a red ring of ``target_radius`` [m].
 
@@ -385,8 +383,6 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     times, qpos, ball, planned, simulated = _check_inputs(model, times, qpos, ball_body, release_time,
                                                           planned_landing, simulated_landing, camera)
     workers = check_workers(workers)
-    if parallel not in PARALLEL:
-        raise RenderError(f"parallel must be one of {', '.join(PARALLEL)}, got {parallel!r}")
     target_xy = _landing_xy(target, "target")
     if target_xy is not None and not (isinstance(target_radius, (int, float)) and math.isfinite(target_radius)
                                       and target_radius > 0):
@@ -398,7 +394,7 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     bar = None
     try:
         # Workers start now and load the model while this process prepares the frames.
-        with FrameSource(model, width, height, min(workers, n_frames), parallel=parallel) as source:
+        with FrameSource(model, width, height, min(workers, n_frames)) as source:
             frames, camera_used = _frame_set(model, times, qpos, ball, release_time=release_time,
                                              planned=planned, simulated=simulated, overlay=overlay, fps=fps,
                                              width=width, height=height, slowmo=slowmo, tail=tail, camera=camera,
