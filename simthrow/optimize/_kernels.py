@@ -17,8 +17,9 @@ from simthrow.flight import drag as _drag
 
 
 @njit(cache=True, fastmath=False)
-def _release_state(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot):
-    """p (3,), v (3,), J (3, n), dv/dq (3, n) of one state, as SerialChain.state computes them."""
+def chain_frames(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q):
+    """Site position p (3,), joint anchors (n, 3) and world axes (n, 3) of the pose q, the frames of
+    SerialChain._frames (one home for the loop: the objective kernels and the aim kernels use it)."""
     n = q.shape[0]
     pos = np.zeros(3)
     rot = np.eye(3)
@@ -47,6 +48,14 @@ def _release_state(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot):
         rot = rot @ tmp
         pos = anchor - rot @ jpos[k]
     p = pos + rot @ post_pos
+    return p, anchors, axes
+
+
+@njit(cache=True, fastmath=False)
+def _release_state(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot):
+    """p (3,), v (3,), J (3, n), dv/dq (3, n) of one state, as SerialChain.state computes them."""
+    n = q.shape[0]
+    p, anchors, axes = chain_frames(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q)
     J = np.empty((3, n))
     v = np.zeros(3)
     for k in range(n):

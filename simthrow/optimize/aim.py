@@ -96,6 +96,7 @@ from simthrow.errors import InfeasibleError, InputError
 from simthrow.flight import VACUUM
 from simthrow.flight.base import FlightModel
 from simthrow.model.limits import displacement, displacement_and_derivative
+from simthrow.optimize._kernels import chain_frames
 from simthrow.optimize.problems import ProblemKind, ThrowProblem
 from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solvers import FEASIBILITY_TOL
@@ -149,33 +150,7 @@ def _release_kinematics(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q, qdot)
 
     The frames follow :meth:`simthrow.model.kinematics.SerialChain._frames` (tested against it)."""
     n = q.shape[0]
-    pos = np.zeros(3)
-    rot = np.eye(3)
-    anchors = np.empty((n, 3))
-    axes = np.empty((n, 3))
-    tmp = np.empty((3, 3))
-    for k in range(n):
-        pos = pos + rot @ pre_pos[k]
-        rot = rot @ pre_rot[k]
-        anchor = pos + rot @ jpos[k]
-        anchors[k] = anchor
-        axes[k] = rot @ jaxis[k]
-        x, y, z = jaxis[k, 0], jaxis[k, 1], jaxis[k, 2]
-        ang = q[k] - qpos0[k]
-        c, s = math.cos(ang), math.sin(ang)
-        C = 1.0 - c
-        tmp[0, 0] = c + x * x * C
-        tmp[0, 1] = x * y * C - z * s
-        tmp[0, 2] = x * z * C + y * s
-        tmp[1, 0] = y * x * C + z * s
-        tmp[1, 1] = c + y * y * C
-        tmp[1, 2] = y * z * C - x * s
-        tmp[2, 0] = z * x * C - y * s
-        tmp[2, 1] = z * y * C + x * s
-        tmp[2, 2] = c + z * z * C
-        rot = rot @ tmp
-        pos = anchor - rot @ jpos[k]
-    p = pos + rot @ post_pos
+    p, anchors, axes = chain_frames(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, q)
     J = np.empty((3, n))
     A = np.empty((3, n))
     v = np.zeros(3)
