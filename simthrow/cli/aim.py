@@ -14,7 +14,7 @@ from simthrow.cli.common import (
     CliError,
     add_air_options,
     add_arm_options,
-    add_limit_options,
+    add_planned_limit_options,
     arm_from_args,
     flight_from_args,
     fmt_vec,
@@ -24,7 +24,6 @@ from simthrow.cli.common import (
 )
 from simthrow.cli.video import add_video_options, video_kwargs, video_path
 from simthrow.io import atomic_write, to_json
-from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.parallel import BACKENDS, default_jobs
 from simthrow.pipeline.aim import AimReport, aim_targets, aim_throw, read_targets
 from simthrow.pipeline.config import DEFAULT_TOLERANCE, ThrowConfig
@@ -56,8 +55,7 @@ def add_parser(sub) -> None:
     # like a negative number; a coordinate pair is one too
     p._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+-]*(,\s*[-+]?\.?\d[\d.eE+-]*)?$")
     add_arm_options(p)
-    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
-                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_planned_limit_options(p)
     add_air_options(p)
     add_video_options(p)
     where = p.add_argument_group("target")

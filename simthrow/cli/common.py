@@ -7,7 +7,7 @@ import math
 import sys
 
 from simthrow.model.arm import BUILTIN_ARMS, Arm, shipped_arms
-from simthrow.model.limits import LimitOverrides
+from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK, LimitOverrides
 
 
 class CliError(Exception):
@@ -125,6 +125,13 @@ def add_limit_options(parser: argparse.ArgumentParser, *, accel_default: str, je
     group.add_argument("--jerk", type=jerk_limits, metavar="J",
                        help=f"jerk limit [rad/s^3]: one value, a list, or 'none' for an acceleration-limited "
                        f"throw (default: {jerk_default})")
+
+
+def add_planned_limit_options(parser: argparse.ArgumentParser) -> None:
+    """--accel and --jerk of a command that plans a trajectory (the defaults of
+    :func:`simthrow.model.limits.resolve_limits` with ``purpose="trajectory"``)."""
+    add_limit_options(parser, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
+                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
 
 
 def limits_from_args(args) -> LimitOverrides:

@@ -8,7 +8,7 @@ import time
 from simthrow.cli.common import (
     add_air_options,
     add_arm_options,
-    add_limit_options,
+    add_planned_limit_options,
     arm_from_args,
     flight_from_args,
     fmt_vec,
@@ -17,7 +17,6 @@ from simthrow.cli.common import (
 )
 from simthrow.cli.robot import non_negative_number
 from simthrow.io import to_json
-from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 
 
 def add_parser(sub) -> None:
@@ -29,8 +28,7 @@ def add_parser(sub) -> None:
                        f"to FILE ({', '.join(FORMATS)}: JSON, CSV + JSON sidecar, ROS 2 "
                        "trajectory_msgs/JointTrajectory YAML, NPZ).")
     add_arm_options(p)
-    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
-                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_planned_limit_options(p)
     add_air_options(p)
     p.add_argument("--torque-feasible", action="store_true",
                    help="scale the acceleration and jerk limits down until the planned torques fit the actuators")

@@ -12,14 +12,13 @@ from simthrow.cli.common import (
     CliError,
     add_air_options,
     add_arm_options,
-    add_limit_options,
+    add_planned_limit_options,
     arm_from_args,
     flight_from_args,
     limits_from_args,
     positive_int,
 )
 from simthrow.io import atomic_write, to_json
-from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.parallel import default_jobs
 from simthrow.pipeline.config import ThrowConfig
 from simthrow.pipeline.reach import DEFAULT_AZIMUTHS, ReachMap, reach, reach_plot
@@ -32,8 +31,7 @@ def add_parser(sub) -> None:
                        "timing sensitivity |dd/dt| of the robust and of the default aimed throw over a grid of "
                        "targets inside the reach.")
     add_arm_options(p)
-    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
-                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_planned_limit_options(p)
     add_air_options(p)
     p.add_argument("--azimuths", type=positive_int, default=DEFAULT_AZIMUTHS, metavar="K",
                    help=f"number of azimuths over the full turn (default {DEFAULT_AZIMUTHS}; a planar arm has 2)")

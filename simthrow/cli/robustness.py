@@ -10,7 +10,7 @@ from simthrow.cli.common import (
     CliError,
     add_air_options,
     add_arm_options,
-    add_limit_options,
+    add_planned_limit_options,
     arm_from_args,
     flight_from_args,
     fmt_vec,
@@ -19,7 +19,6 @@ from simthrow.cli.common import (
 )
 from simthrow.cli.robot import non_negative_number
 from simthrow.io import to_json
-from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 
 
 def add_parser(sub) -> None:
@@ -33,8 +32,7 @@ def add_parser(sub) -> None:
                        "serves every throw; each ball flight is simulated on its own (see "
                        "simthrow.pipeline.robustness).")
     add_arm_options(p)
-    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
-                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_planned_limit_options(p)
     add_air_options(p)
     p.add_argument("--release-jitter", type=non_negative_number, required=True, metavar="S",
                    help="standard deviation of the release-time error [s]")

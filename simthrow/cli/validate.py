@@ -6,7 +6,7 @@ from __future__ import annotations
 from simthrow.cli.common import (
     add_air_options,
     add_arm_options,
-    add_limit_options,
+    add_planned_limit_options,
     arm_from_args,
     flight_from_args,
     fmt_vec,
@@ -17,7 +17,6 @@ from simthrow.cli.robot import add_controller_options, add_release_options, cont
 from simthrow.cli.video import add_video_options, video_options
 from simthrow.flight import DragFlight
 from simthrow.io import to_json
-from simthrow.model.limits import DEFAULT_ACCEL, DEFAULT_JERK
 from simthrow.pipeline import DEFAULT_TOLERANCE, ThrowConfig, ValidationReport, run
 from simthrow.simulate.rollout import INTEGRATORS
 
@@ -30,8 +29,7 @@ def add_parser(sub) -> None:
                        "Exit code 0: the landing is within the tolerance and the trajectory within its limits; "
                        "1: it is not; 2: bad input.")
     add_arm_options(p)
-    add_limit_options(p, accel_default=f"the model's limit file, else {DEFAULT_ACCEL:g}",
-                      jerk_default=f"the model's limit file, else {DEFAULT_JERK:g}")
+    add_planned_limit_options(p)
     add_air_options(p)
     add_video_options(p)
     p.add_argument("--torque-feasible", action="store_true",
