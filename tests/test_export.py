@@ -107,7 +107,8 @@ def test_json_has_exactly_the_documented_keys(throws, tmp_path):
 
 
 def test_the_ros2_yaml_is_a_joint_trajectory_message(throws, tmp_path):
-    yaml = pytest.importorskip("yaml")  # PyYAML reads it as any ROS 2 tool would (not needed to write it)
+    import yaml  # PyYAML reads it as any ROS 2 tool would (a test dependency; writing does not need it)
+
     arm, sol, traj = throws["rrr"]
     export = export_throw(arm.name, arm.joint_names, traj, 125, sol.landing, sol.limits)
     write_export(export, tmp_path / "t.yaml")

@@ -267,3 +267,24 @@ def air_summary(sol, flight, cmp) -> str:
              f"  release (air)     {rel['speed']:.3f} m/s at {rel['angle']:.2f} deg from {rel['height']:.3f} m "
              f"(vacuum optimum: {vrel['speed']:.3f} m/s at {vrel['angle']:.2f} deg from {vrel['height']:.3f} m)"]
     return "\n".join(lines)
+
+
+def solve_and_print(args, problem: str) -> int:
+    """The body of ``simthrow rsop`` and ``simthrow ktop``: solve the problem (in the chosen flight
+    model), print the solution (in air: beside the vacuum optimum flown in air), return 0."""
+    from simthrow.io import to_json
+    from simthrow.optimize.solve import optimize
+
+    arm = arm_from_args(args)
+    ball, flight = flight_from_args(args)
+    limits = limits_from_args(args)
+    sol = optimize(arm, problem, limits=limits, seed=args.seed, procedure=args.procedure, flight=flight,
+                   local=args.local)
+    if flight.name == "vacuum":
+        print(sol.to_json() if args.json else solution_summary(sol))
+        return 0
+    from simthrow.optimize.air import compare_with_vacuum
+
+    cmp = compare_with_vacuum(arm, problem, flight, limits=limits, seed=args.seed, air=sol)
+    print(to_json(air_solution_dict(sol, ball, flight, cmp)) if args.json else air_summary(sol, flight, cmp))
+    return 0

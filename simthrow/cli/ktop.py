@@ -6,16 +6,9 @@ from simthrow.cli.common import (
     add_air_options,
     add_arm_options,
     add_limit_options,
-    air_solution_dict,
-    air_summary,
-    arm_from_args,
-    flight_from_args,
-    limits_from_args,
-    solution_summary,
+    solve_and_print,
 )
 from simthrow.cli.rsop import add_local_option, procedure_name
-from simthrow.io import to_json
-from simthrow.optimize.solve import optimize
 
 
 def add_parser(sub) -> None:
@@ -34,16 +27,4 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    arm = arm_from_args(args)
-    ball, flight = flight_from_args(args)
-    limits = limits_from_args(args)
-    sol = optimize(arm, "ktop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight,
-                   local=args.local)
-    if flight.name == "vacuum":
-        print(sol.to_json() if args.json else solution_summary(sol))
-        return 0
-    from simthrow.optimize.air import compare_with_vacuum
-
-    cmp = compare_with_vacuum(arm, "ktop", flight, limits=limits, seed=args.seed, air=sol)
-    print(to_json(air_solution_dict(sol, ball, flight, cmp)) if args.json else air_summary(sol, flight, cmp))
-    return 0
+    return solve_and_print(args, "ktop")

@@ -5,15 +5,8 @@ from __future__ import annotations
 from simthrow.cli.common import (
     add_air_options,
     add_arm_options,
-    air_solution_dict,
-    air_summary,
-    arm_from_args,
-    flight_from_args,
-    limits_from_args,
-    solution_summary,
+    solve_and_print,
 )
-from simthrow.io import to_json
-from simthrow.optimize.solve import optimize
 from simthrow.optimize.solvers import DEFAULT_LOCAL, LOCAL_SOLVERS, PROCEDURES, check_procedure
 
 
@@ -47,16 +40,4 @@ def procedure_name(text: str) -> str:
 
 
 def run(args) -> int:
-    arm = arm_from_args(args)
-    ball, flight = flight_from_args(args)
-    limits = limits_from_args(args)
-    sol = optimize(arm, "rsop", limits=limits, seed=args.seed, procedure=args.procedure, flight=flight,
-                   local=args.local)
-    if flight.name == "vacuum":
-        print(sol.to_json() if args.json else solution_summary(sol))
-        return 0
-    from simthrow.optimize.air import compare_with_vacuum
-
-    cmp = compare_with_vacuum(arm, "rsop", flight, limits=limits, seed=args.seed, air=sol)
-    print(to_json(air_solution_dict(sol, ball, flight, cmp)) if args.json else air_summary(sol, flight, cmp))
-    return 0
+    return solve_and_print(args, "rsop")

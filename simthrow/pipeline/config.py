@@ -38,9 +38,10 @@ from pathlib import Path
 from simthrow.errors import InputError
 from simthrow.flight import POINT, VACUUM, Ball, DragFlight, FlightModel
 from simthrow.model.limits import LimitOverrides
+from simthrow.model.scene import check_integrator, check_timestep
 from simthrow.simulate.control import PositionControl
 from simthrow.simulate.release import ReleaseTiming
-from simthrow.simulate.rollout import INTEGRATORS, Gains
+from simthrow.simulate.rollout import Gains
 
 DEFAULT_TOLERANCE = 1e-3
 """[m] Landing error a validation accepts by default: 1 mm. The vacuum throws of the shipped arms land
@@ -109,9 +110,7 @@ class ThrowConfig:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise InputError(f"seed must be a non-negative integer, got {self.seed!r}")
         if self.timestep is not None:
-            h = float(self.timestep)
-            if not (math.isfinite(h) and h > 0):
-                raise InputError(f"timestep must be positive, got {self.timestep}")
+            h = check_timestep(self.timestep)  # the scene's own check: a positive, finite number
             if h < MIN_TIMESTEP:
                 raise InputError(f"timestep {h:g} s is below {MIN_TIMESTEP:g} s: the run would take hours and "
                                  "gain no accuracy")
@@ -120,9 +119,8 @@ class ThrowConfig:
                                  "grip weld are not resolved at such steps (see docs/validation.md)")
             object.__setattr__(self, "timestep", h)
         if self.integrator is not None:
+            check_integrator(self.integrator)
             key = str(self.integrator).lower()
-            if key not in INTEGRATORS:
-                raise InputError(f"unknown integrator {self.integrator!r}; use one of {', '.join(INTEGRATORS)}")
             object.__setattr__(self, "integrator", key)
         if not (isinstance(self.tolerance, (int, float)) and math.isfinite(self.tolerance) and self.tolerance > 0):
             raise InputError(f"tolerance must be a positive length in metres, got {self.tolerance!r}")

@@ -374,13 +374,12 @@ def plan(arm: Arm, config: ThrowConfig = ThrowConfig(), *, solution: ThrowSoluti
     else:
         limits = resolve_limits(arm.limits, config.limits, purpose="trajectory")
         if config.torque_feasible:
-            search = farthest_torque_feasible(arm, limits, seed=config.seed, scene=scene,
-                                              flight=config.flight if isinstance(config.flight, DragFlight) else None)
+            search = farthest_torque_feasible(arm, limits, seed=config.seed, scene=scene, flight=config.flight)
             solution, trajectory = search.solution, search.trajectory
             timings["torque search"] = time.perf_counter() - t0
         else:
-            air: dict[str, Any] = {"flight": config.flight} if isinstance(config.flight, DragFlight) else {}
-            solution = optimize(arm, "ktop", limits=LimitOverrides.scaled(1.0, limits), seed=config.seed, **air)
+            solution = optimize(arm, "ktop", limits=LimitOverrides.scaled(1.0, limits), seed=config.seed,
+                                flight=config.flight)
             trajectory = None
             timings["optimize"] = time.perf_counter() - t0
         _check_solution(arm, solution)

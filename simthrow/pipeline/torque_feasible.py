@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from simthrow.errors import InfeasibleError, LimitError
+from simthrow.flight import VACUUM, FlightModel
 from simthrow.model.arm import Arm
 from simthrow.model.limits import LimitOverrides, Limits
 from simthrow.model.scene import ThrowScene
@@ -50,12 +51,12 @@ HEADROOM = 0.02
 def farthest_torque_feasible(arm: Arm, base: Limits, seed: int = 0, *,
                              iterations: int = 14, min_scale: float = 1e-3,
                              headroom: float = HEADROOM, scene: ThrowScene | None = None,
-                             flight=None) -> TorqueFeasibleThrow:
+                             flight: FlightModel = VACUUM) -> TorqueFeasibleThrow:
     """Largest s in [min_scale, 1] (bisection, ``iterations`` steps) whose KTOP throw under the
     limits ``base`` with (s accel, s jerk) needs no more than (1 - headroom) x the actuators' torque
     limits. ``base`` must have an acceleration limit (the resolved limits of a planned throw).
     ``scene``: the arm's throwing scene for the inverse dynamics (built here when None); flight: the
-    flight model the KTOP maximises the distance in (None: the vacuum)."""
+    flight model the KTOP maximises the distance in."""
     if torque_limits(arm) is None:
         raise LimitError(f"arm {arm.name!r} has no actuator force ranges: no torque limits to respect")
     if base.accel is None:
@@ -64,8 +65,7 @@ def farthest_torque_feasible(arm: Arm, base: Limits, seed: int = 0, *,
     tried = []
 
     def attempt(s: float):
-        kw = {} if flight is None else {"flight": flight}
-        sol = optimize(arm, "ktop", limits=LimitOverrides.scaled(s, base), seed=seed, **kw)
+        sol = optimize(arm, "ktop", limits=LimitOverrides.scaled(s, base), seed=seed, flight=flight)
         traj = plan_throw(sol.q, sol.qdot, sol.limits)
         tq = trajectory_torques(arm, traj, inverse=inverse)
         assert tq.worst_ratio is not None  # the arm has torque limits (checked above)
