@@ -68,7 +68,7 @@ from simthrow.render.overlay import Overlay
 
 PLANNED_RGBA = (0.15, 0.45, 1.0, 1.0)
 SIMULATED_RGBA = (1.0, 0.8, 0.05, 1.0)
-TRAIL_RGBA = (0.95, 0.95, 0.95, 0.8)
+TRAIL_RGBA = (0.95, 0.95, 0.95, 1.0)
 TARGET_RGBA = (0.9, 0.12, 0.12, 1.0)
 
 
@@ -80,7 +80,7 @@ class FrameSet:
     model's extent) that the camera needs; camera: a free camera, or a model camera's name; shadows:
     MuJoCo's shadow flag;
     qpos: (F, nq) per frame; ball: (F, 3) [m] ball centre per frame; trails: F arrays (S, 2, 3) [m]
-    of the trail segments drawn in each frame; trail_radius [m]; ball_radius [m] and ball_rgba of
+    of the trail segments drawn in each frame; trail_width [pixels] of its lines; ball_radius [m] and ball_rgba of
     the halo sphere round the ball (None: no halo); planned, simulated: (x, y) [m] landing markers
     or None; marker_scale [m]; text_left, legend: the overlay's fixed text; clocks: F clock lines;
     target: (x, y) [m] of an aimed throw's target, drawn as a red ring of target_radius [m], or None.
@@ -94,7 +94,7 @@ class FrameSet:
     qpos: np.ndarray
     ball: np.ndarray
     trails: tuple
-    trail_radius: float
+    trail_width: float
     ball_radius: float
     ball_rgba: tuple | None
     planned: tuple | None
@@ -149,10 +149,14 @@ def _add_geom(scene: mujoco.MjvScene, gtype, size, pos, rgba, mat=None, connecto
     scene.ngeom += 1
 
 
-def _add_trail(scene, segments: np.ndarray, radius: float) -> None:
+def _add_trail(scene, segments: np.ndarray, width: float) -> None:
+    """The trail as line segments ``width`` pixels wide. Lines, not capsules: llvmpipe transforms
+    and lights every vertex on the rendering thread, and the ~2000 triangles of each capsule of a
+    33-segment trail (drawn twice, with the floor's reflection) cost about a third of the frame's CPU
+    time (docs/rendering.md, Speed); a line costs about as little as no segment at all."""
     for a, b in segments:
-        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, (0, 0, 0), (0, 0, 0), TRAIL_RGBA,
-                  connector=(radius, a, b))
+        _add_geom(scene, mujoco.mjtGeom.mjGEOM_LINE, (0, 0, 0), (0, 0, 0), TRAIL_RGBA,
+                  connector=(width, a, b))
 
 
 def _add_target(scene, xy, radius: float, thickness: float, segments: int = 48) -> None:
@@ -216,7 +220,7 @@ class FramePainter:
         mujoco.mj_camlight(model, data)
         self.renderer.update_scene(data, self._camera)
         scene = self.renderer.scene
-        _add_trail(scene, f.trails[k], f.trail_radius)
+        _add_trail(scene, f.trails[k], f.trail_width)
         if f.ball_rgba is not None:
             _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (f.ball_radius,) * 3, f.ball[k], f.ball_rgba)
         if f.target is not None:

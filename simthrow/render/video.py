@@ -90,6 +90,12 @@ MIN_BALL_PIXELS = 6.0
 """The ball is drawn at least this many pixels across (a sphere of its colour round it), so it stays
 visible in small frames and wide views."""
 
+H264_ARGS = "-preset veryfast"
+"""x264's speed preset. At 640 x 480 (the 6R throw of benchmarks/render.py) it takes ffmpeg 4.4 ms of
+CPU per frame against 7.4 ms for the default ("medium"), and the file came out smaller (28 against
+44 kB) at the same constant quality (crf 23)."""
+TRAIL_WIDTH = 0.006
+"""Width of the trail's lines as a fraction of the frame height (3 pixels at 480)."""
 MAX_TRAIL_POINTS = 600
 """The trail polyline is thinned to at most this many points."""
 
@@ -408,7 +414,8 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
                 from tqdm.auto import tqdm
 
                 bar = tqdm(total=frames.frames, desc=f"render {path.name}", unit="frame", file=sys.stderr)
-            with mediapy.VideoWriter(writer_path, (height, width), fps=fps, codec=codec) as writer:
+            with mediapy.VideoWriter(writer_path, (height, width), fps=fps, codec=codec,
+                                     ffmpeg_args=H264_ARGS if codec == "h264" else "") as writer:
                 for frame in source.frames(frames):
                     writer.add_image(frame)
                     if bar is not None:
@@ -489,7 +496,7 @@ def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulate
         camera_used = camera
         span = np.ptp(np.concatenate([ball_xyz, np.zeros((1, 3))]), axis=0).max()
         view_height = max(1.2 * span, 1.0)
-    trail_radius = 0.003 * view_height
+    trail_width = max(1.0, TRAIL_WIDTH * height)
     marker_scale = 0.025 * view_height
     ball_radius = 0.5 * MIN_BALL_PIXELS * view_height / height
     ball_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == ball]
@@ -505,7 +512,7 @@ def _frame_set(model, times, qpos, ball: int, *, release_time, planned, simulate
     clocks = tuple(_clock(t, slowmo, release_time, float(times[-1]), simulated is not None) for t in t_frames)
     frames = FrameSet(width=int(width), height=int(height), zfar=float(model.vis.map.zfar),
                       camera=camera_used, shadows=SHADOWS,
-                      qpos=q_frames, ball=ball_xyz, trails=trails, trail_radius=trail_radius,
+                      qpos=q_frames, ball=ball_xyz, trails=trails, trail_width=trail_width,
                       ball_radius=ball_radius, ball_rgba=ball_rgba,
                       planned=None if planned is None else tuple(planned),
                       simulated=None if simulated is None else tuple(simulated),
