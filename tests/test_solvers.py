@@ -182,7 +182,8 @@ def test_rrr_and_6r_rsop_match_differential_evolution(arms, rsop, name):
 
 def test_the_multistart_solve_never_returns_an_infeasible_local_result(arms, monkeypatch):
     """A local solve can end outside the KTOP constraints with a larger objective than any feasible
-    point; the multi-start solve must drop it. One local solve is made to end on such a point."""
+    point; the multi-start solve must drop it. One local solve is made to end on such a point (the
+    SLSQP path, which calls solve_local per start; the compiled path's filter is tested below)."""
     import dataclasses
 
     from simthrow.optimize import solvers
@@ -201,11 +202,71 @@ def test_the_multistart_solve_never_returns_an_infeasible_local_result(arms, mon
         return res
 
     monkeypatch.setattr(solvers, "solve_local", one_bad)
-    best = solvers.solve(prob, seed=0)
+    best = solvers.solve(prob, seed=0, local="slsqp")
     assert len(calls) > 1
     assert prob.violation(best.x)[0] <= solvers.FEASIBILITY_TOL
     feasible = [c.f for c in calls[1:] if prob.violation(c.x)[0] <= solvers.FEASIBILITY_TOL]
     assert best.f == pytest.approx(max(feasible), rel=10 * solvers.TIE_TOL)  # ties within TIE_TOL keep the first
+
+
+def test_the_compiled_multistart_drops_infeasible_results_and_keeps_the_first_of_ties(arms):
+    """multistart_vacuum keeps the best feasible result; with no iterations each result is its
+    (clipped) start, so a start far outside the KTOP constraints with a larger objective than the
+    feasible one must be dropped, a duplicate of the best must not replace it, and with nothing
+    feasible the index is -1."""
+    from simthrow.optimize import _sqp, solvers
+
+    prob = problem_for(arms["rr"], "ktop", accel=1.0).variant(objective="eq12")
+    terms = prob.compiled_terms()
+    good = solvers.solve(prob, seed=0).x
+    # full speed anywhere: far beyond the room the displacement needs; the best of them throws further
+    states = prob.random_states(np.random.default_rng(1), 2000)
+    states[:, prob.n:] = np.sign(states[:, prob.n:]) * prob.limits.velocity
+    bad = states[_sqp.best_of_vacuum(terms, states)]
+    assert prob.violation(bad)[0] > 1e-3
+    assert _sqp.evaluate_vacuum(bad, terms)[0] > _sqp.evaluate_vacuum(good, terms)[0]
+    args = (prob.lower, prob.upper, 0, solvers.SQP_FTOL, solvers.SQP_XTOL, solvers.SQP_CTOL, True)
+    i, x, f, _, _ = _sqp.multistart_vacuum(terms, np.array([bad, good, good]), *args, solvers.FEASIBILITY_TOL,
+                                           solvers.TIE_TOL)
+    assert i == 1 and np.array_equal(x, good) and f == _sqp.evaluate_vacuum(good, terms)[0]
+    assert _sqp.multistart_vacuum(terms, np.array([bad]), *args, solvers.FEASIBILITY_TOL, solvers.TIE_TOL)[0] == -1
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_the_compiled_multistart_gives_what_the_per_start_loop_gives(arms, name):
+    """One compiled call over every start returns the result of solving from each start in turn
+    (solve_local) under the same rule, bit for bit: it only removes the per-start overhead."""
+    from simthrow.optimize import _sqp, solvers
+
+    prob = problem_for(arms[name], "ktop", accel=0.75, jerk=10.0).variant(objective="eq12")
+    terms = prob.compiled_terms()
+    starts = prob.random_states(np.random.default_rng(3), 16)
+    best = None
+    for x0 in starts:
+        r = solvers.solve_local(prob, x0, jump_restart=True)
+        if prob.violation(r.x)[0] <= solvers.FEASIBILITY_TOL and (
+                best is None or r.f > best.f + solvers.TIE_TOL * max(1.0, abs(best.f))):
+            best = r
+    i, x, f, iterations, _ = _sqp.multistart_vacuum(
+        terms, np.clip(starts, prob.lower, prob.upper), prob.lower, prob.upper, 200, solvers.SQP_FTOL,
+        solvers.SQP_XTOL, solvers.SQP_CTOL, True, solvers.FEASIBILITY_TOL, solvers.TIE_TOL)
+    assert best is not None and np.array_equal(x, best.x) and f == best.f and iterations == best.iterations
+
+
+def test_population_values_are_the_local_solvers_values_to_the_last_bit(arms):
+    """The population kernel (value only, no derivatives) ranks by exactly the values the local
+    solver's kernel computes, for both objectives."""
+    from simthrow.optimize import _sqp
+
+    rng = np.random.default_rng(5)
+    for name in ARMS:
+        for objective in ("eq11", "eq12"):
+            prob = problem_for(arms[name], "ktop", accel=1.0).variant(objective=objective)
+            terms = prob.compiled_terms()
+            X = prob.random_states(rng, 500)
+            reference = np.array([_sqp.evaluate_vacuum(x, terms)[0] for x in X])
+            assert np.array_equal(_sqp.values_vacuum(terms, X), reference)
+            assert _sqp.best_of_vacuum(terms, X) == int(np.argmax(reference))
 
 
 # --- the global KTOP solve: one optimum for every seed ------------------------------------------------

@@ -311,6 +311,74 @@ def release_state_loops(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x):
 
 
 @njit(cache=True, fastmath=False)
+def release_position_velocity_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, rot, buf, tmp,
+                                   anchors, axes, p, v):
+    """p and v of one state x = (q, qdot) written into p (3,) and v (3,), with the work arrays rot,
+    buf, tmp (3, 3), anchors, axes (n, 3) of the caller: the value part of
+    :func:`release_state_loops`, operation for operation (so the values are the same to the last
+    bit), without J, dv/dq or any allocation. A population's values are ranked with it."""
+    n = x.shape[0] // 2
+    pos0 = pos1 = pos2 = 0.0
+    for i in range(3):
+        for k in range(3):
+            rot[i, k] = 1.0 if i == k else 0.0
+    for k in range(n):
+        pos0 += rot[0, 0] * pre_pos[k, 0] + rot[0, 1] * pre_pos[k, 1] + rot[0, 2] * pre_pos[k, 2]
+        pos1 += rot[1, 0] * pre_pos[k, 0] + rot[1, 1] * pre_pos[k, 1] + rot[1, 2] * pre_pos[k, 2]
+        pos2 += rot[2, 0] * pre_pos[k, 0] + rot[2, 1] * pre_pos[k, 1] + rot[2, 2] * pre_pos[k, 2]
+        _mm3(rot, pre_rot[k], buf)
+        rot[:, :] = buf
+        anchors[k, 0] = pos0 + rot[0, 0] * jpos[k, 0] + rot[0, 1] * jpos[k, 1] + rot[0, 2] * jpos[k, 2]
+        anchors[k, 1] = pos1 + rot[1, 0] * jpos[k, 0] + rot[1, 1] * jpos[k, 1] + rot[1, 2] * jpos[k, 2]
+        anchors[k, 2] = pos2 + rot[2, 0] * jpos[k, 0] + rot[2, 1] * jpos[k, 1] + rot[2, 2] * jpos[k, 2]
+        for i in range(3):
+            axes[k, i] = rot[i, 0] * jaxis[k, 0] + rot[i, 1] * jaxis[k, 1] + rot[i, 2] * jaxis[k, 2]
+        ax, ay, az = jaxis[k, 0], jaxis[k, 1], jaxis[k, 2]
+        ang = x[k] - qpos0[k]
+        c, s = math.cos(ang), math.sin(ang)
+        C = 1.0 - c
+        tmp[0, 0] = c + ax * ax * C
+        tmp[0, 1] = ax * ay * C - az * s
+        tmp[0, 2] = ax * az * C + ay * s
+        tmp[1, 0] = ay * ax * C + az * s
+        tmp[1, 1] = c + ay * ay * C
+        tmp[1, 2] = ay * az * C - ax * s
+        tmp[2, 0] = az * ax * C - ay * s
+        tmp[2, 1] = az * ay * C + ax * s
+        tmp[2, 2] = c + az * az * C
+        _mm3(rot, tmp, buf)
+        rot[:, :] = buf
+        pos0 = anchors[k, 0] - (rot[0, 0] * jpos[k, 0] + rot[0, 1] * jpos[k, 1] + rot[0, 2] * jpos[k, 2])
+        pos1 = anchors[k, 1] - (rot[1, 0] * jpos[k, 0] + rot[1, 1] * jpos[k, 1] + rot[1, 2] * jpos[k, 2])
+        pos2 = anchors[k, 2] - (rot[2, 0] * jpos[k, 0] + rot[2, 1] * jpos[k, 1] + rot[2, 2] * jpos[k, 2])
+    p[0] = pos0 + rot[0, 0] * post_pos[0] + rot[0, 1] * post_pos[1] + rot[0, 2] * post_pos[2]
+    p[1] = pos1 + rot[1, 0] * post_pos[0] + rot[1, 1] * post_pos[1] + rot[1, 2] * post_pos[2]
+    p[2] = pos2 + rot[2, 0] * post_pos[0] + rot[2, 1] * post_pos[1] + rot[2, 2] * post_pos[2]
+    v[0] = v[1] = v[2] = 0.0
+    for k in range(n):
+        r0, r1, r2 = p[0] - anchors[k, 0], p[1] - anchors[k, 1], p[2] - anchors[k, 2]
+        a0, a1, a2 = axes[k, 0], axes[k, 1], axes[k, 2]
+        qd = x[n + k]
+        v[0] += qd * (a1 * r2 - a2 * r1)
+        v[1] += qd * (a2 * r0 - a0 * r2)
+        v[2] += qd * (a0 * r1 - a1 * r0)
+
+
+@njit(cache=True, fastmath=False)
+def vacuum_objective_value(p, v, code, g):
+    """The objective of :func:`vacuum_objective_of_state` alone (Eq. 11 if code == 11, else Eq. 12),
+    by the same operations."""
+    disc = v[2] * v[2] + 2.0 * g * p[2]
+    if disc >= 0.0:
+        root = math.sqrt(disc)
+        tau = (v[2] + root) / g
+        return math.hypot(p[0] + v[0] * tau, p[1] + v[1] * tau)
+    if code == 11:
+        return 0.0
+    return p[2] + v[2] * v[2] / (2.0 * g)
+
+
+@njit(cache=True, fastmath=False)
 def vacuum_objective_of_state(p, v, J, dv, code, g):
     """Objective (Eq. 11 if code == 11, else Eq. 12) and its gradient (2n,) from a release state's
     p, v, J, dv/dq, as :func:`objective_and_gradient` computes them."""

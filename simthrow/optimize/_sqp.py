@@ -60,7 +60,12 @@ import math
 import numpy as np
 from numba import njit
 
-from simthrow.optimize._kernels import release_state_loops, vacuum_objective_of_state
+from simthrow.optimize._kernels import (
+    release_position_velocity_into,
+    release_state_loops,
+    vacuum_objective_of_state,
+    vacuum_objective_value,
+)
 
 CONVERGED, MAXITER, LINESEARCH, QP_FAILED = 0, 1, 2, 3
 MAX_RESETS = 10
@@ -496,15 +501,32 @@ def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol, jump_resta
 
 
 @njit(cache=True)
+def _population_values(params, X, out):
+    """Objective of each row of X under ``params`` into out: the same values as
+    :func:`evaluate_vacuum`, to the last bit, without its derivatives or allocations per state
+    (0.2 instead of 0.85 us per 6R state)."""
+    n = X.shape[1] // 2
+    rot, buf, tmp = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    anchors, axes = np.empty((n, 3)), np.empty((n, 3))
+    p, v = np.empty(3), np.empty(3)
+    code, g = params[10][0], params[11]
+    for i in range(X.shape[0]):
+        release_position_velocity_into(params[0], params[1], params[2], params[3], params[4], params[5], X[i],
+                                       rot, buf, tmp, anchors, axes, p, v)
+        out[i] = vacuum_objective_value(p, v, code, g)
+
+
+@njit(cache=True)
 def best_of_vacuum(params, X):
-    """Index of the best state by the objective of ``params`` among the rows of X (a population)."""
+    """Index of the best state by the objective of ``params`` among the rows of X (a population; the
+    first of equal values)."""
+    values = np.empty(X.shape[0])
+    _population_values(params, X, values)
     best = -np.inf
     k = 0
     for i in range(X.shape[0]):
-        p, v, J, dv = release_state_loops(params[0], params[1], params[2], params[3], params[4], params[5], X[i])
-        f = vacuum_objective_of_state(p, v, J, dv, params[10][0], params[11])[0]
-        if f > best:
-            best = f
+        if values[i] > best:
+            best = values[i]
             k = i
     return k
 
@@ -513,9 +535,7 @@ def best_of_vacuum(params, X):
 def values_vacuum(params, X):
     """Objective of each state (row) of X under ``params`` (a population's values)."""
     out = np.empty(X.shape[0])
-    for i in range(X.shape[0]):
-        p, v, J, dv = release_state_loops(params[0], params[1], params[2], params[3], params[4], params[5], X[i])
-        out[i] = vacuum_objective_of_state(p, v, J, dv, params[10][0], params[11])[0]
+    _population_values(params, X, out)
     return out
 
 
@@ -524,3 +544,26 @@ def constraint_violation_vacuum(params, x):
     """Largest violation of the inequality constraints c(x) >= 0 at x (0 when met)."""
     c = evaluate_vacuum(x, params)[2]
     return _violation(c)
+
+
+@njit(cache=True)
+def multistart_vacuum(params, X0, lower, upper, maxiter, ftol, xtol, ctol, jump_restart, feasibility_tol, tie):
+    """Local solves (:func:`solve_vacuum`) from each row of X0 in turn, in one compiled call.
+
+    Keeps the best result that meets every constraint within ``feasibility_tol``: a later start
+    replaces it only when its objective is larger by more than ``tie`` * max(1, |best|), so an
+    optimum found again within rounding keeps the earlier start's result. The same rule as the
+    Python loop of :func:`simthrow.optimize.solvers.solve` over :func:`solve_vacuum`, without its
+    per-start overhead (about 30 us a start: unboxing the parameters, the result objects).
+
+    Returns (index of the best start, or -1 when no result is feasible; its x, f, iterations,
+    status).
+    """
+    best_i, best_x, best_f, best_it, best_status = -1, X0[0].copy(), 0.0, 0, 0
+    for i in range(X0.shape[0]):
+        x, f, it, status, _ = solve_vacuum(params, X0[i], lower, upper, maxiter, ftol, xtol, ctol, jump_restart)
+        if _violation(evaluate_vacuum(x, params)[2]) > feasibility_tol:
+            continue
+        if best_i < 0 or f > best_f + tie * max(1.0, abs(best_f)):
+            best_i, best_x, best_f, best_it, best_status = i, x, f, it, status
+    return best_i, best_x, best_f, best_it, best_status
