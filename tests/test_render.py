@@ -36,6 +36,7 @@ from simthrow.render.video import (
     prepare_frames,
     render_throw,
     sample_qpos,
+    start_frames,
 )
 
 G = 9.81
@@ -303,6 +304,32 @@ def test_a_parallel_and_a_serial_video_decode_to_the_same_frames(rr, tmp_path):
     two = render_throw(rr, times, qpos, tmp_path / "two.mp4", workers=2, **kw)
     assert (one.workers, two.workers) == (1, 2)
     assert np.array_equal(read_video(one.path)[1], read_video(two.path)[1])
+
+
+def test_a_video_from_lanes_started_beforehand_decodes_to_the_serial_frames(rr, tmp_path):
+    """start_frames starts the lanes before the rollout exists (the pipeline starts them before it
+    plans and simulates); render_throw with that source gives the frames of a serial render, and
+    closes the source's workers."""
+    times, qpos, landing = parabola_rollout(rr)
+    kw = dict(release_time=0.0, planned_landing=landing, simulated_landing=landing, fps=15, **SMALL)
+    source = start_frames(rr, SMALL["width"], SMALL["height"], workers=2)
+    procs = list(source._procs)
+    early = render_throw(rr, times, qpos, tmp_path / "early.mp4", source=source, **kw)
+    one = render_throw(rr, times, qpos, tmp_path / "one.mp4", workers=1, **kw)
+    assert early.workers == 2 and len(procs) == 2
+    assert all(p.poll() is not None for p in procs)  # the workers have exited
+    assert np.array_equal(read_video(early.path)[1], read_video(one.path)[1])
+
+
+def test_lanes_started_for_another_model_or_size_are_refused_and_closed(rr, tmp_path):
+    times, qpos, _ = parabola_rollout(rr)
+    for model, size in ((copy.deepcopy(rr), (SMALL["width"], SMALL["height"])), (rr, (64, 48))):
+        source = start_frames(model, *size, workers=2)
+        procs = list(source._procs)
+        with pytest.raises(RenderError, match="another model or frame size"):
+            render_throw(rr, times, qpos, tmp_path / "a.mp4", source=source, **SMALL)
+        assert all(p.wait(timeout=10) is not None for p in procs)
+        assert not (tmp_path / "a.mp4").exists()
 
 
 def test_held_frames_are_repeats_with_the_pixels_of_a_fresh_render(throw_frames):

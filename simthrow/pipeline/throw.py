@@ -59,6 +59,7 @@ from simthrow.render.video import (
     check_video_path,
     check_workers,
     render_throw,
+    start_frames,
 )
 from simthrow.simulate.control import learn_stream, with_motors
 from simthrow.simulate.dynamics import TorqueReport, rollout_torques, summarise
@@ -437,8 +438,22 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
                          "motors (gear and force range kept) on a copy of the model")
     scene = scene_for(arm, config)  # once per run
     check_scene(scene)
+    source = None
     if config.video is not None:
-        _check_video(config.video, scene.model)
+        v = config.video
+        _check_video(v, scene.model)
+        # The rendering lanes start up (about 0.5 s of CPU each) while the throw is planned and simulated.
+        source = start_frames(scene.model, v.width, v.height, v.workers)
+    try:
+        return _run(arm, config, scene, planned, release_offset, notes, source)
+    finally:
+        if source is not None:
+            source.close()
+
+
+def _run(arm: Arm, config: ThrowConfig, scene: ThrowScene, planned: ThrowPlan | None, release_offset: int,
+         notes: list, source) -> ValidationReport:
+    """The body of :func:`run` once the scene is built and checked (and the video's lanes started)."""
     planned = planned if planned is not None else plan(arm, config, scene=scene)
     timings = dict(planned.timings)
     solution = planned.solution
@@ -504,7 +519,7 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
                              release_time=rollout.release_time, planned_landing=solution.landing,
                              simulated_landing=landing, overlay=summary_lines(arm.name, solution.landing, landing),
                              fps=v.fps, width=v.width, height=v.height, slowmo=v.slowmo, camera=v.camera,
-                             workers=v.workers, progress=v.progress)
+                             workers=v.workers, progress=v.progress, source=source)
     return ValidationReport(
         arm=arm.name, planned=solution, trajectory=planned.trajectory, margins=planned.margins,
         within_limits=planned.within_limits, rollout=rollout, landing=landing,

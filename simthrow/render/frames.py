@@ -259,6 +259,7 @@ class FrameSource:
     def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1, *,
                  local: bool = LOCAL_SHARE):
         self.model, self.width, self.height = model, int(width), int(height)
+        self.origin: Any = None  # the model this source's copy was prepared from (start_frames)
         self.workers = max(1, int(workers))
         self.local = bool(local) or self.workers == 1
         self._painter: FramePainter | None = None

@@ -355,13 +355,26 @@ def _check_inputs(model, times, qpos, ball_body, release_time, planned_landing, 
     return times, qpos, ball, planned, simulated
 
 
+def start_frames(model: mujoco.MjModel, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
+                 workers: int | None = None) -> FrameSource:
+    """Start now the rendering lanes of a later ``render_throw(model, ..., source=...)`` of the same
+    model and frame size, so that the worker processes start up (Python, MuJoCo, the model, an EGL
+    context: about 0.5 s each) while the caller plans and simulates the throw. render_throw uses
+    and closes the source; close it yourself if no video is rendered after all. workers: as in
+    render_throw (None: one per CPU)."""
+    check_video_options(width=width, height=height, suffix=".gif")
+    source = FrameSource(render_model(model, width, height), width, height, check_workers(workers))
+    source.origin = model
+    return source
+
+
 def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, path, *,
                  ball_body: str = "ball", release_time: float | None = None,
                  planned_landing=None, simulated_landing=None, overlay: list[str] | None = None,
                  fps: float = DEFAULT_FPS, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
                  slowmo: float = 1.0, camera: str | None = None, tail: float = 0.5,
                  workers: int | None = None, progress: bool = False, target=None,
-                 target_radius: float = TARGET_RING_RADIUS) -> RenderInfo:
+                 target_radius: float = TARGET_RING_RADIUS, source: FrameSource | None = None) -> RenderInfo:
     """Render a rollout to a video file and return what was written.
 
     model: the model simulated; times: (T,) [s], strictly increasing; qpos: (T, nq) full model qpos
@@ -374,7 +387,9 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     workers: rendering processes, this one included (None: one per CPU; 1 renders in this process
     without starting any other; the others are worker processes); progress: a
     tqdm bar on stderr while the frames are rendered;
-    target: (x, y) [m] of an aimed throw's target, drawn as a red ring of ``target_radius`` [m].
+    target: (x, y) [m] of an aimed throw's target, drawn as a red ring of ``target_radius`` [m];
+    source: the lanes :func:`start_frames` started earlier for this model and frame size (then
+    ``workers`` is theirs); render_throw closes it.
 
     With several workers the frames are rendered in parallel, each lane taking every workers-th
     distinct frame, and streamed to the encoder in order (:mod:`simthrow.render.frames`); the
@@ -384,23 +399,33 @@ def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pat
     interrupted render never leaves a half-written video at ``path``. The model is not modified
     (rendering uses a copy with a brighter headlight and a large enough off-screen buffer).
     """
-    path = check_video_path(path)
-    check_video_options(fps=fps, width=width, height=height, slowmo=slowmo, tail=tail, suffix=path.suffix)
-    times, qpos, ball, planned, simulated = _check_inputs(model, times, qpos, ball_body, release_time,
-                                                          planned_landing, simulated_landing, camera)
-    workers = check_workers(workers)
-    target_xy = _landing_xy(target, "target")
-    if target_xy is not None and not (isinstance(target_radius, (int, float)) and math.isfinite(target_radius)
-                                      and target_radius > 0):
-        raise RenderError(f"target_radius must be a positive length in metres, got {target_radius!r}")
-    model = render_model(model, width, height)
+    try:
+        path = check_video_path(path)
+        check_video_options(fps=fps, width=width, height=height, slowmo=slowmo, tail=tail, suffix=path.suffix)
+        times, qpos, ball, planned, simulated = _check_inputs(model, times, qpos, ball_body, release_time,
+                                                              planned_landing, simulated_landing, camera)
+        workers = check_workers(workers)
+        target_xy = _landing_xy(target, "target")
+        if target_xy is not None and not (isinstance(target_radius, (int, float)) and math.isfinite(target_radius)
+                                          and target_radius > 0):
+            raise RenderError(f"target_radius must be a positive length in metres, got {target_radius!r}")
+        if source is not None and (source.origin is not model or (source.width, source.height) != (width, height)):
+            raise RenderError(f"the frame source was started for another model or frame size "
+                              f"({source.width}x{source.height}), not for this {width}x{height} video")
+    except BaseException:
+        if source is not None:
+            source.close()
+        raise
     start = time.perf_counter()
     n_frames = frame_count(float(times[-1] - times[0]), fps, slowmo, tail)
     tmp = None
     bar = None
     try:
-        # Workers start now and load the model while this process prepares the frames.
-        with FrameSource(model, width, height, min(workers, n_frames)) as source:
+        if source is None:
+            # Workers start now and load the model while this process prepares the frames.
+            source = FrameSource(render_model(model, width, height), width, height, min(workers, n_frames))
+        model = source.model
+        with source:
             frames, camera_used = _frame_set(model, times, qpos, ball, release_time=release_time,
                                              planned=planned, simulated=simulated, overlay=overlay, fps=fps,
                                              width=width, height=height, slowmo=slowmo, tail=tail, camera=camera,
