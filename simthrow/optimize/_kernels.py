@@ -312,11 +312,16 @@ def release_state_loops(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x):
 
 @njit(cache=True, fastmath=False)
 def release_position_velocity_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, rot, buf, tmp,
-                                   anchors, axes, p, v):
+                                   anchors, axes, p, v, plain_rot, plain_jpos):
     """p and v of one state x = (q, qdot) written into p (3,) and v (3,), with the work arrays rot,
     buf, tmp (3, 3), anchors, axes (n, 3) of the caller: the value part of
     :func:`release_state_loops`, operation for operation (so the values are the same to the last
-    bit), without J, dv/dq or any allocation. A population's values are ranked with it."""
+    bit), without J, dv/dq or any allocation. A population's values are ranked with it.
+
+    plain_rot[k] / plain_jpos[k]: pre_rot[k] is the identity / jpos[k] is zero (see
+    :func:`plain_frames`); those products are skipped, which changes no bit (x * 1 + y * 0 + z * 0
+    is x, and adding a zero product leaves a sum as it is) and saves a third of the work on the
+    study arms, whose bodies are not rotated and whose joints sit at the body origins."""
     n = x.shape[0] // 2
     pos0 = pos1 = pos2 = 0.0
     for i in range(3):
@@ -326,11 +331,15 @@ def release_position_velocity_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_po
         pos0 += rot[0, 0] * pre_pos[k, 0] + rot[0, 1] * pre_pos[k, 1] + rot[0, 2] * pre_pos[k, 2]
         pos1 += rot[1, 0] * pre_pos[k, 0] + rot[1, 1] * pre_pos[k, 1] + rot[1, 2] * pre_pos[k, 2]
         pos2 += rot[2, 0] * pre_pos[k, 0] + rot[2, 1] * pre_pos[k, 1] + rot[2, 2] * pre_pos[k, 2]
-        _mm3(rot, pre_rot[k], buf)
-        rot[:, :] = buf
-        anchors[k, 0] = pos0 + rot[0, 0] * jpos[k, 0] + rot[0, 1] * jpos[k, 1] + rot[0, 2] * jpos[k, 2]
-        anchors[k, 1] = pos1 + rot[1, 0] * jpos[k, 0] + rot[1, 1] * jpos[k, 1] + rot[1, 2] * jpos[k, 2]
-        anchors[k, 2] = pos2 + rot[2, 0] * jpos[k, 0] + rot[2, 1] * jpos[k, 1] + rot[2, 2] * jpos[k, 2]
+        if not plain_rot[k]:
+            _mm3(rot, pre_rot[k], buf)
+            rot[:, :] = buf
+        if plain_jpos[k]:
+            anchors[k, 0], anchors[k, 1], anchors[k, 2] = pos0, pos1, pos2
+        else:
+            anchors[k, 0] = pos0 + rot[0, 0] * jpos[k, 0] + rot[0, 1] * jpos[k, 1] + rot[0, 2] * jpos[k, 2]
+            anchors[k, 1] = pos1 + rot[1, 0] * jpos[k, 0] + rot[1, 1] * jpos[k, 1] + rot[1, 2] * jpos[k, 2]
+            anchors[k, 2] = pos2 + rot[2, 0] * jpos[k, 0] + rot[2, 1] * jpos[k, 1] + rot[2, 2] * jpos[k, 2]
         for i in range(3):
             axes[k, i] = rot[i, 0] * jaxis[k, 0] + rot[i, 1] * jaxis[k, 1] + rot[i, 2] * jaxis[k, 2]
         ax, ay, az = jaxis[k, 0], jaxis[k, 1], jaxis[k, 2]
@@ -348,9 +357,10 @@ def release_position_velocity_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_po
         tmp[2, 2] = c + az * az * C
         _mm3(rot, tmp, buf)
         rot[:, :] = buf
-        pos0 = anchors[k, 0] - (rot[0, 0] * jpos[k, 0] + rot[0, 1] * jpos[k, 1] + rot[0, 2] * jpos[k, 2])
-        pos1 = anchors[k, 1] - (rot[1, 0] * jpos[k, 0] + rot[1, 1] * jpos[k, 1] + rot[1, 2] * jpos[k, 2])
-        pos2 = anchors[k, 2] - (rot[2, 0] * jpos[k, 0] + rot[2, 1] * jpos[k, 1] + rot[2, 2] * jpos[k, 2])
+        if not plain_jpos[k]:
+            pos0 = anchors[k, 0] - (rot[0, 0] * jpos[k, 0] + rot[0, 1] * jpos[k, 1] + rot[0, 2] * jpos[k, 2])
+            pos1 = anchors[k, 1] - (rot[1, 0] * jpos[k, 0] + rot[1, 1] * jpos[k, 1] + rot[1, 2] * jpos[k, 2])
+            pos2 = anchors[k, 2] - (rot[2, 0] * jpos[k, 0] + rot[2, 1] * jpos[k, 1] + rot[2, 2] * jpos[k, 2])
     p[0] = pos0 + rot[0, 0] * post_pos[0] + rot[0, 1] * post_pos[1] + rot[0, 2] * post_pos[2]
     p[1] = pos1 + rot[1, 0] * post_pos[0] + rot[1, 1] * post_pos[1] + rot[1, 2] * post_pos[2]
     p[2] = pos2 + rot[2, 0] * post_pos[0] + rot[2, 1] * post_pos[1] + rot[2, 2] * post_pos[2]
@@ -362,6 +372,24 @@ def release_position_velocity_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_po
         v[0] += qd * (a1 * r2 - a2 * r1)
         v[1] += qd * (a2 * r0 - a0 * r2)
         v[2] += qd * (a0 * r1 - a1 * r0)
+
+
+@njit(cache=True, fastmath=False)
+def plain_frames(pre_rot, jpos):
+    """(plain_rot, plain_jpos) of :func:`release_position_velocity_into`: which body rotations are
+    exactly the identity and which joint anchors exactly zero."""
+    n = pre_rot.shape[0]
+    plain_rot = np.empty(n, np.bool_)
+    plain_jpos = np.empty(n, np.bool_)
+    for k in range(n):
+        ok = True
+        for i in range(3):
+            for j in range(3):
+                if pre_rot[k, i, j] != (1.0 if i == j else 0.0):
+                    ok = False
+        plain_rot[k] = ok
+        plain_jpos[k] = jpos[k, 0] == 0.0 and jpos[k, 1] == 0.0 and jpos[k, 2] == 0.0
+    return plain_rot, plain_jpos
 
 
 @njit(cache=True, fastmath=False)

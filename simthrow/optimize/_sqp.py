@@ -61,6 +61,7 @@ import numpy as np
 from numba import njit
 
 from simthrow.optimize._kernels import (
+    plain_frames,
     release_position_velocity_into,
     release_state_loops,
     vacuum_objective_of_state,
@@ -504,15 +505,16 @@ def solve_vacuum(params, x0, lower, upper, maxiter, ftol, xtol, ctol, jump_resta
 def _population_values(params, X, out):
     """Objective of each row of X under ``params`` into out: the same values as
     :func:`evaluate_vacuum`, to the last bit, without its derivatives or allocations per state
-    (0.2 instead of 0.85 us per 6R state)."""
+    (0.6 instead of 0.9 to 1.2 us per 6R state, measured side by side)."""
     n = X.shape[1] // 2
     rot, buf, tmp = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     anchors, axes = np.empty((n, 3)), np.empty((n, 3))
     p, v = np.empty(3), np.empty(3)
     code, g = params[10][0], params[11]
+    plain_rot, plain_jpos = plain_frames(params[1], params[2])
     for i in range(X.shape[0]):
         release_position_velocity_into(params[0], params[1], params[2], params[3], params[4], params[5], X[i],
-                                       rot, buf, tmp, anchors, axes, p, v)
+                                       rot, buf, tmp, anchors, axes, p, v, plain_rot, plain_jpos)
         out[i] = vacuum_objective_value(p, v, code, g)
 
 
