@@ -28,10 +28,12 @@ the encoder, which runs in its own ffmpeg process; each lane renders ahead of it
   about ten full test runs on a loaded machine their frames differed from the serial render's.
   Worker processes have never differed.
 
-Measured on 2 cores (docs/rendering.md, Speed): without encoding, two processes drew the frames
-of the 6R throw of benchmarks/render.py 0.97 to 1.05 times as fast as one lane; whole videos, with
-the encoding beside them, came out at 0.95 to 1.0 times the one-lane speed (threads: 0.92 to 0.94).
-llvmpipe already keeps both cores busy with one renderer, which leaves a second lane little to do.
+Measured on 2 cores (docs/rendering.md, Speed): whole videos of the 6R throw of
+benchmarks/render.py came out with two processes at 0.96 to 1.14 times the one-lane speed (threads,
+before they were dropped: 0.92 to 0.94). llvmpipe already keeps both cores 1.8 busy with one
+renderer, two single-threaded renderers side by side draw only 1.26 times as many frames, and each
+worker costs about 0.5 s to start, which :func:`simthrow.render.video.start_frames` lets a caller
+overlap with its own work (the pipeline starts the lanes before it plans and simulates).
 
 Repeated frames: a frame whose qpos, drawn trail segments and clock text equal the previous
 frame's is drawn by exactly the same calls, so its pixels are the previous frame's; it is not
