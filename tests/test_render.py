@@ -328,7 +328,8 @@ def test_lanes_started_for_another_model_or_size_are_refused_and_closed(rr, tmp_
         procs = list(source._procs)
         with pytest.raises(RenderError, match="another model or frame size"):
             render_throw(rr, times, qpos, tmp_path / "a.mp4", source=source, **SMALL)
-        assert all(p.wait(timeout=10) is not None for p in procs)
+        for p in procs:
+            p.wait(timeout=10)  # the workers have exited (TimeoutExpired otherwise)
         assert not (tmp_path / "a.mp4").exists()
 
 

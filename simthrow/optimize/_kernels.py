@@ -244,40 +244,12 @@ def _mm3(A, B, out):
 def release_state_loops(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x):
     """p (3,), v (3,), J (3, n), dv/dq (3, n) of one state x = (q, qdot), as :func:`_release_state`."""
     n = x.shape[0] // 2
-    pos = np.zeros(3)
-    rot = np.eye(3)
-    buf = np.empty((3, 3))
-    tmp = np.empty((3, 3))
     anchors = np.empty((n, 3))
     axes = np.empty((n, 3))
-    for k in range(n):
-        for i in range(3):
-            pos[i] += rot[i, 0] * pre_pos[k, 0] + rot[i, 1] * pre_pos[k, 1] + rot[i, 2] * pre_pos[k, 2]
-        _mm3(rot, pre_rot[k], buf)
-        rot[:, :] = buf
-        for i in range(3):
-            anchors[k, i] = pos[i] + rot[i, 0] * jpos[k, 0] + rot[i, 1] * jpos[k, 1] + rot[i, 2] * jpos[k, 2]
-            axes[k, i] = rot[i, 0] * jaxis[k, 0] + rot[i, 1] * jaxis[k, 1] + rot[i, 2] * jaxis[k, 2]
-        ax, ay, az = jaxis[k, 0], jaxis[k, 1], jaxis[k, 2]
-        ang = x[k] - qpos0[k]
-        c, s = math.cos(ang), math.sin(ang)
-        C = 1.0 - c
-        tmp[0, 0] = c + ax * ax * C
-        tmp[0, 1] = ax * ay * C - az * s
-        tmp[0, 2] = ax * az * C + ay * s
-        tmp[1, 0] = ay * ax * C + az * s
-        tmp[1, 1] = c + ay * ay * C
-        tmp[1, 2] = ay * az * C - ax * s
-        tmp[2, 0] = az * ax * C - ay * s
-        tmp[2, 1] = az * ay * C + ax * s
-        tmp[2, 2] = c + az * az * C
-        _mm3(rot, tmp, buf)
-        rot[:, :] = buf
-        for i in range(3):
-            pos[i] = anchors[k, i] - (rot[i, 0] * jpos[k, 0] + rot[i, 1] * jpos[k, 1] + rot[i, 2] * jpos[k, 2])
     p = np.empty(3)
-    for i in range(3):
-        p[i] = pos[i] + rot[i, 0] * post_pos[0] + rot[i, 1] * post_pos[1] + rot[i, 2] * post_pos[2]
+    plain_rot, plain_jpos = plain_frames(pre_rot, jpos)
+    frames_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, np.empty((3, 3)), np.empty((3, 3)),
+                np.empty((3, 3)), anchors, axes, p, plain_rot, plain_jpos)
     J = np.empty((3, n))
     v = np.zeros(3)
     for k in range(n):
@@ -310,13 +282,14 @@ def release_state_loops(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x):
     return p, v, J, dv
 
 
-@njit(cache=True, fastmath=False)
-def release_position_velocity_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, rot, buf, tmp,
-                                   anchors, axes, p, v, plain_rot, plain_jpos):
-    """p and v of one state x = (q, qdot) written into p (3,) and v (3,), with the work arrays rot,
-    buf, tmp (3, 3), anchors, axes (n, 3) of the caller: the value part of
-    :func:`release_state_loops`, operation for operation (so the values are the same to the last
-    bit), without J, dv/dq or any allocation. A population's values are ranked with it.
+@njit(cache=True, fastmath=False, inline="always")
+def frames_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, rot, buf, tmp, anchors, axes, p,
+                plain_rot, plain_jpos):
+    """The frames of the pose q = x[:n]: the site position into p (3,), the joint anchors and world
+    axes into anchors and axes (n, 3), with the work arrays rot, buf, tmp (3, 3). One loop for the
+    local solver's kernel (:func:`release_state_loops`) and the population kernel
+    (:func:`release_position_velocity_into`), written with explicit loops over 3-vectors and 3x3
+    matrices, without BLAS or allocation; inlined into both (a call per state costs time here).
 
     plain_rot[k] / plain_jpos[k]: pre_rot[k] is the identity / jpos[k] is zero (see
     :func:`plain_frames`); those products are skipped, which changes no bit (x * 1 + y * 0 + z * 0
@@ -364,6 +337,18 @@ def release_position_velocity_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_po
     p[0] = pos0 + rot[0, 0] * post_pos[0] + rot[0, 1] * post_pos[1] + rot[0, 2] * post_pos[2]
     p[1] = pos1 + rot[1, 0] * post_pos[0] + rot[1, 1] * post_pos[1] + rot[1, 2] * post_pos[2]
     p[2] = pos2 + rot[2, 0] * post_pos[0] + rot[2, 1] * post_pos[1] + rot[2, 2] * post_pos[2]
+
+
+@njit(cache=True, fastmath=False)
+def release_position_velocity_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, rot, buf, tmp,
+                                   anchors, axes, p, v, plain_rot, plain_jpos):
+    """p and v of one state x = (q, qdot) written into p (3,) and v (3,): the value part of
+    :func:`release_state_loops`, operation for operation (so the values are the same to the last
+    bit), without J, dv/dq or any allocation (the work arrays are the caller's, as in
+    :func:`frames_into`). A population's values are ranked with it."""
+    n = x.shape[0] // 2
+    frames_into(pre_pos, pre_rot, jpos, jaxis, qpos0, post_pos, x, rot, buf, tmp, anchors, axes, p,
+                plain_rot, plain_jpos)
     v[0] = v[1] = v[2] = 0.0
     for k in range(n):
         r0, r1, r2 = p[0] - anchors[k, 0], p[1] - anchors[k, 1], p[2] - anchors[k, 2]

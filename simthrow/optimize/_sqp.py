@@ -145,8 +145,15 @@ def _cholesky(A, q):
 
 @njit(cache=True)
 def _chol_solve(L, b):
-    q = b.shape[0]
-    y = np.empty(q)
+    y = np.empty(b.shape[0])
+    _chol_solve_into(L, b, b.shape[0], y)
+    return y
+
+
+@njit(cache=True, inline="always")
+def _chol_solve_into(L, b, q, y):
+    """y[:q] = (L L')^-1 b[:q] for the lower factor in L's leading q x q block, without allocation
+    (the QP's inner loop solves with it; inlined there, as a call measured slower)."""
     for i in range(q):
         s = b[i]
         for p in range(i):
@@ -157,7 +164,6 @@ def _chol_solve(L, b):
         for p in range(i + 1, q):
             s -= L[p, i] * y[p]
         y[i] = s / L[i, i]
-    return y
 
 
 @njit(cache=True)
@@ -262,16 +268,7 @@ def qp_dual(Ginv, a, C, b, rownorm):
             # r = M^-1 N' G^-1 n+ and z = G^-1 n+ - G^-1 N r (the primal step direction)
             for k in range(q):
                 rhs[k] = _dot(C[active[k]], Gn)
-            for i in range(q):
-                s = rhs[i]
-                for t in range(i):
-                    s -= L[i, t] * r[t]
-                r[i] = s / L[i, i]
-            for i in range(q - 1, -1, -1):
-                s = r[i]
-                for t in range(i + 1, q):
-                    s -= L[t, i] * r[t]
-                r[i] = s / L[i, i]
+            _chol_solve_into(L, rhs, q, r)
             for i in range(nv):
                 z[i] = Gn[i]
             for k in range(q):

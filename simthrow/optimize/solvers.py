@@ -231,35 +231,28 @@ def solve(problem: ThrowProblem, seed: int = 0, *, population: int = 2000, start
     if edges and edge_starts > 0 and not posed.in_air:
         guesses += ranked(room_edge_states(posed, rng, edge_population), edge_starts)
     guesses += [np.asarray(g, dtype=float) for g in extra_guesses]
-    if terms is not None:  # the compiled SQP: every start in one compiled call, the same rule as below
+    best = None
+    if terms is not None:  # the compiled SQP: every start in one compiled call, the rule of the loop below
         X0 = np.clip(np.array(guesses, dtype=float), posed.lower, posed.upper)
         i, x, f, iterations, status = _sqp.multistart_vacuum(
             terms, X0, posed.lower, posed.upper, 200, SQP_FTOL, SQP_XTOL, SQP_CTOL, True, FEASIBILITY_TOL, tie)
         if i >= 0:
-            f0 = float(_sqp.evaluate_vacuum(X0[i], terms)[0])
-            return LocalResult(x=x, f=float(f), x_guess=X0[i], f_guess=f0, iterations=int(iterations),
-                               converged=status == _sqp.CONVERGED)
-        x = guesses[0]  # no local solve ended feasible: report the best guess, which is feasible
-        return LocalResult(x=x, f=float(posed.value(x)[0]), x_guess=x, f_guess=float(posed.value(x)[0]),
-                           iterations=0, converged=False)
-    best = None
-    for g in guesses:
-        r = solve_local(posed, g, local=local, jump_restart=True)
-        if terms is not None:
-            violation = _sqp.constraint_violation_vacuum(terms, r.x)  # x is within the bounds
-        else:
-            violation = posed.violation(r.x)[0]
-        if violation > FEASIBILITY_TOL:
-            continue
-        # an optimum found again (or its mirror image) within rounding keeps the earlier start's
-        # result, so which of equal optima is returned does not hang on the last bits (SLSQP's
-        # path keeps its old rule, strictly greater, so its documented results stay bit for bit)
-        if best is None or r.f > best.f + tie * max(1.0, abs(best.f)):
-            best = r
+            best = LocalResult(x=x, f=float(f), x_guess=X0[i], f_guess=float(_sqp.evaluate_vacuum(X0[i], terms)[0]),
+                               iterations=int(iterations), converged=status == _sqp.CONVERGED)
+    else:
+        for g in guesses:
+            r = solve_local(posed, g, local=local, jump_restart=True)
+            if posed.violation(r.x)[0] > FEASIBILITY_TOL:
+                continue
+            # an optimum found again (or its mirror image) within rounding keeps the earlier start's
+            # result, so which of equal optima is returned does not hang on the last bits (SLSQP's
+            # path keeps its old rule, strictly greater, so its documented results stay bit for bit)
+            if best is None or r.f > best.f + tie * max(1.0, abs(best.f)):
+                best = r
     if best is None:  # no local solve ended feasible: report the best guess, which is feasible
         x = guesses[0]
-        best = LocalResult(x=x, f=float(posed.value(x)[0]), x_guess=x, f_guess=float(posed.value(x)[0]),
-                           iterations=0, converged=False)
+        f0 = float(posed.value(x)[0])
+        best = LocalResult(x=x, f=f0, x_guess=x, f_guess=f0, iterations=0, converged=False)
     return best
 
 

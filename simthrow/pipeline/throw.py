@@ -51,6 +51,7 @@ from simthrow.optimize.solution import ThrowSolution
 from simthrow.optimize.solve import optimize
 from simthrow.pipeline.config import ThrowConfig, VideoOptions
 from simthrow.pipeline.torque_feasible import TorqueFeasibleThrow, farthest_torque_feasible
+from simthrow.render.frames import FrameSource
 from simthrow.render.overlay import summary_lines
 from simthrow.render.video import (
     RenderInfo,
@@ -452,7 +453,7 @@ def run(arm: Arm, config: ThrowConfig = ThrowConfig(), *, planned: ThrowPlan | N
 
 
 def _run(arm: Arm, config: ThrowConfig, scene: ThrowScene, planned: ThrowPlan | None, release_offset: int,
-         notes: list, source) -> ValidationReport:
+         notes: list[str], source: FrameSource | None) -> ValidationReport:
     """The body of :func:`run` once the scene is built and checked (and the video's lanes started)."""
     planned = planned if planned is not None else plan(arm, config, scene=scene)
     timings = dict(planned.timings)

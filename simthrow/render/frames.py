@@ -259,9 +259,9 @@ class FrameSource:
     the caller prepares the frames. Use as a context manager; the lanes stop on exit."""
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, workers: int = 1, *,
-                 local: bool = LOCAL_SHARE):
+                 local: bool = LOCAL_SHARE, origin: mujoco.MjModel | None = None):
         self.model, self.width, self.height = model, int(width), int(height)
-        self.origin: Any = None  # the model this source's copy was prepared from (start_frames)
+        self.origin = origin  # the model ``model`` was prepared from (render_model), when it is known
         self.workers = max(1, int(workers))
         self.local = bool(local) or self.workers == 1
         self._painter: FramePainter | None = None

@@ -363,9 +363,7 @@ def start_frames(model: mujoco.MjModel, width: int = DEFAULT_WIDTH, height: int 
     and closes the source; close it yourself if no video is rendered after all. workers: as in
     render_throw (None: one per CPU)."""
     check_video_options(width=width, height=height, suffix=".gif")
-    source = FrameSource(render_model(model, width, height), width, height, check_workers(workers))
-    source.origin = model
-    return source
+    return FrameSource(render_model(model, width, height), width, height, check_workers(workers), origin=model)
 
 
 def render_throw(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, path, *,
