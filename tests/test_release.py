@@ -14,7 +14,6 @@ from simthrow.simulate.release import (
     ReleaseTiming,
     held_ball_state,
     hermite,
-    landings_from,
     release_sensitivity,
     trajectory_sensitivity,
 )
@@ -145,7 +144,7 @@ def test_held_ball_between_steps_matches_a_release_split_there(throw6r):
     ts = traj.release_time + np.array([-0.61e-3, 0.137e-3, 0.52e-3])
     for reference in ((), (arm.chain, traj)):
         p, v = held_ball_state(held, ts, *reference)
-        landings = landings_from(VACUUM, p, v)
+        landings = np.asarray(VACUUM.landing(p, v).point)
         for t, pi, li in zip(ts, p, landings):
             r = simulate(arm, traj, release_time=t)
             assert np.linalg.norm(r.ball_release_position - pi) < 1e-7

@@ -194,7 +194,7 @@ class StreamServo:
         self.qd_cmd = stream.velocities
         self.ids = chain_actuators(model, chain)
         own = control.own_actuators
-        position_model = all(is_position_actuator(model, int(a)) for a in self.ids)
+        position_model = has_position_actuators(model, chain)
         if own is None:
             own = position_model
         if own and not position_model:

@@ -282,12 +282,6 @@ def _ball_body(rollout) -> int:
     return int(rollout.model.jnt_bodyid[jid[0]])
 
 
-def landings_from(flight: FlightModel, p, v) -> np.ndarray:
-    """Landing points (m, 2) [m] of release states (m, 3) under a flight model; NaN where the ball
-    never comes down."""
-    return np.asarray(flight.landing(np.asarray(p, dtype=float), np.asarray(v, dtype=float)).point)
-
-
 EXACT_FLIGHT_STEPS = 10
 """Timestep multiple of a ball-only model when its flight is integrated exactly at any step."""
 
