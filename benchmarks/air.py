@@ -1,7 +1,7 @@
 """Speed of the optimisation and the validation in air against vacuum, in the same run: a KTOP solve
 (multi-start default) and a whole validate (optimise, plan, simulate) per arm, in vacuum, with drag
 (tennis ball) and with drag and Magnus lift. The fastest of ``--repeat`` runs after one warm-up
-counts. Prints JSON with os.getloadavg().
+counts. Prints JSON with the machine and its load before and after.
 
     python benchmarks/air.py [--arm 6r] [--repeat 3] [--ball tennis]
 """
@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 
 from simthrow.flight import VACUUM, DragFlight, ball_named
@@ -53,7 +52,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     results = [r for name in (args.arm or ["rr", "rrr", "6r"]) for r in bench(name, args.ball, args.repeat, args.accel)]
-    print(json.dumps({"benchmark": "air", "repeat": args.repeat, "loadavg": os.getloadavg(), "results": results,
+    print(json.dumps({"benchmark": "air", "repeat": args.repeat, "results": results,
                       **stamp(before)},
                      indent=2))
 

@@ -1,5 +1,5 @@
 """Accuracy of a validated throw in air against the integrator and the timestep, and the effect of
-letting the air act on the arm's links: prints JSON (with os.getloadavg()).
+letting the air act on the arm's links: prints JSON (with the machine and its load before and after).
 
 For the 6R with a tennis ball (drag, and drag with Magnus lift) under the validate defaults: the
 landing error, its flight part (MuJoCo's ball against the drag ODE from the simulated release
@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 
 import numpy as np
 
@@ -65,7 +64,7 @@ def main() -> None:
              "landing_error_links_out_mm": out.landing_error * 1e3,
              "landing_error_links_in_mm": inside.landing_error * 1e3,
              "landing_shift_mm": float(np.linalg.norm(inside.landing - out.landing)) * 1e3}
-    print(json.dumps({"arm": args.arm, "ball": args.ball, "loadavg": os.getloadavg(), **stamp(before),
+    print(json.dumps({"arm": args.arm, "ball": args.ball, **stamp(before),
                       "integrators": rows,
                       "links": {k: np.asarray(v).tolist() if not isinstance(v, float) else v
                                 for k, v in links.items()}},

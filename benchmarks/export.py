@@ -7,7 +7,6 @@ exporting it at a controller rate in each format.
 from __future__ import annotations
 
 import json
-import os
 import sys
 import tempfile
 import time
@@ -41,8 +40,7 @@ def main() -> int:
                 row[f"export{ext}_ms"] = round((time.perf_counter() - t0) * 1e3, 2)
             row["samples"] = len(export.stream.time)
             results.append(row)
-    print(json.dumps({"benchmark": "export", "load_average": [round(x, 2) for x in os.getloadavg()],
-                      "cpus": os.cpu_count(), **stamp(before), "results": results}, indent=2))
+    print(json.dumps({"benchmark": "export", **stamp(before), "results": results}, indent=2))
     return 0
 
 

@@ -3,14 +3,13 @@ and with its exact gradient, for each catalogue ball; vacuum alongside.
 
     python benchmarks/flight.py [--states N] [--repeat R]
 
-Prints JSON (per-landing times in microseconds, the median of R repeats, and os.getloadavg()).
+Prints JSON (per-landing times in microseconds, the median of R repeats, the machine and its load).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 
 import numpy as np
@@ -62,8 +61,7 @@ def bench(states: int, repeat: int) -> dict:
                          "one_python_us": method, "one_gradient_python_us": mgrad,
                          "vectorised_per_state_us": batch})
     vac = _median_us(lambda: VACUUM.landing(p, v), states, repeat)
-    return {"states": states, "repeat": repeat, "drag": rows, "vacuum_vectorised_per_state_us": vac,
-            "loadavg": os.getloadavg()}
+    return {"states": states, "repeat": repeat, "drag": rows, "vacuum_vectorised_per_state_us": vac}
 
 
 def main() -> None:

@@ -6,14 +6,13 @@ For each arm and acceleration limit [rad/s^2] (default 1 and 0.5, jerk 20 [rad/s
 README's validate example), the solve runs once per seed (default 5 seeds), timed in this process
 (one core) after a warm-up that loads the compiled kernels; prints the median time per solve [ms]
 and the distances' relative spread over the seeds (0 when every seed finds the same optimum). The
-JSON carries the machine's load (os.getloadavg) before and after.
+JSON carries the machine and its load before and after.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 
@@ -24,7 +23,7 @@ from simthrow.model.arm import Arm
 from simthrow.optimize.solve import problem_for
 from simthrow.optimize.solvers import solve
 
-from _machine import stamp
+from _machine import load, stamp
 
 
 def bench(arm_name: str, accel: float, jerk, seeds: int, local: str) -> dict:
@@ -60,12 +59,11 @@ def main(argv=None) -> int:
         return 2
     jerk = args.jerk if args.jerk > 0 else None
     locals_ = ("sqp", "slsqp") if args.local == "both" else (args.local,)
-    load_before = os.getloadavg()
+    load_before = load()
     rows = [bench(arm, a, jerk, args.seeds, loc) for arm in ("rr", "rrr", "6r") for a in accels for loc in locals_]
-    load_after = os.getloadavg()
+    load_after = load()
     if args.json:
-        print(json.dumps({"loadavg_before": load_before, "loadavg_after": load_after, **stamp(load_before),
-                          "rows": rows}, indent=2))
+        print(json.dumps({**stamp(load_before), "rows": rows}, indent=2))
         return 0
     print(f"{'arm':5} {'accel':>6} {'local':6} {'distance [m]':>12} {'spread':>9} {'median ms':>9} {'mean ms':>8}")
     for r in rows:

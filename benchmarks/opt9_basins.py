@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 
 import numpy as np
@@ -66,7 +65,7 @@ def main(argv=None) -> int:
         rows.append({"method": name, "success_pct": float(100 * np.mean(f >= 0.95 * best)),
                      "optima": sorted({round(float(v), 3) for v in f if v < 0.95 * best})})
     same = float(100 * np.mean((finals["slsqp"] >= 0.95 * best) == (finals["gradient_flow"] >= 0.95 * best)))
-    result = {"arm": args.arm, "trials": args.trials, "best": best, "rows": rows, "loadavg": os.getloadavg(),
+    result = {"arm": args.arm, "trials": args.trials, "best": best, "rows": rows,
               "slsqp_and_gradient_flow_agree_pct": same}
     if args.json:
         print(json.dumps(with_machine("opt9_basins", result, before), indent=2))

@@ -17,14 +17,13 @@ import os
 import sys
 import time
 
-import mujoco
 import numpy as np
 
 from simthrow.model.arm import Arm
 from simthrow.pipeline import plan
 from simthrow.pipeline.robustness import robustness
 
-from _machine import stamp
+from _machine import load, stamp
 
 
 def main(argv=None) -> int:
@@ -39,7 +38,7 @@ def main(argv=None) -> int:
     planned = plan(arm)
     sol, traj = planned.solution, planned.trajectory
     kw = dict(jitter=args.jitter, speed_error=args.speed_error, trials=args.trials, seed=0)
-    load_before = os.getloadavg()
+    load_before = load()
     start = time.perf_counter()
     rep = robustness(arm, traj, sol.landing, flight="mujoco", jobs=args.jobs, **kw)
     wall = time.perf_counter() - start
@@ -52,9 +51,7 @@ def main(argv=None) -> int:
            "model_flights_s": round(wall_model, 4),
            "max_landing_difference_m": float(np.max(np.abs(rep.landings - ref.landings))),
            "std_along_m": rep.std_along, "predicted_std_along_m": rep.predicted_std_along,
-           "load_average_before": [round(x, 2) for x in load_before],
-           "load_average": [round(x, 2) for x in os.getloadavg()], "mujoco": mujoco.__version__,
-           "cpus": os.cpu_count(), **stamp(load_before)}
+           **stamp(load_before)}
     print(json.dumps(out, indent=2))
     return 0
 
