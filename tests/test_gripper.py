@@ -12,6 +12,7 @@ from simthrow.experiments.gripper import (
     BALL_MASS,
     BALL_RADIUS,
     RIG_FRAME,
+    RIG_HOLD_FROM,
     Spin,
     hold_slip,
     prediction_grid,
@@ -20,7 +21,7 @@ from simthrow.experiments.gripper import (
 )
 from simthrow.model.gripper import GRIPPERS, add_cup, cup_holds, gripper
 from simthrow.model.kinematics import SerialChain
-from simthrow.simulate.grasp import CupRelease, grasp_check, hand_motion
+from simthrow.simulate.grasp import CupRelease, creep, grasp_check, hand_motion
 
 G = 9.81
 
@@ -101,6 +102,25 @@ def test_prediction_agrees_with_mujoco_within_its_stated_error():
         assert r.run.prediction.clears
         assert 0.0 <= r.loss_time_error <= 3e-3  # MuJoCo's fingers lag the quasi-static model
         assert r.landing_error < 7e-3
+
+
+@pytest.mark.parametrize("timestep", [1e-3, 2.5e-4])
+def test_the_predicted_creep_is_the_closed_form_on_the_rig_and_mujocos_slip(timestep):
+    """A ball held on the rig's circle (radius 1 m, omega 3 rad/s) creeps outward, along the
+    approach axis, at a_c / b = omega^2 R h / 2 (the friction rows leave out Jdot qd); the
+    prediction's creep is that closed form, and it is MuJoCo's slip before the command."""
+    omega, radius, t_cmd = 3.0, 1.0, 0.2
+    spec = rig_spec(timestep)
+    model = spec.compile()
+    chain = SerialChain(model, "tool")
+    b = 2.0 / timestep
+    c = creep(model, chain, Spin(omega), RIG_FRAME, RIG_HOLD_FROM, t_cmd, b)
+    closed = omega ** 2 * radius / b * (t_cmd - RIG_HOLD_FROM)  # 0.675 mm at 1 ms
+    np.testing.assert_allclose(c, [0.0, 0.0, closed], rtol=1e-9, atol=1e-12)
+    run = run_rig(gripper("robotiq-2f85", grip_force=20.0), omega, t_cmd, timestep=timestep)
+    assert run.prediction is not None
+    assert run.prediction.hold_slip == pytest.approx(closed, rel=1e-9)
+    assert run.release.slip == pytest.approx(closed, rel=0.02)
 
 
 def test_prediction_flags_the_trailing_pad_catching_a_slowly_released_ball():

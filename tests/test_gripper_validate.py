@@ -96,6 +96,24 @@ def test_a_finger_throw_loses_contact_after_the_pads_loosen(finger_runs):
     assert abs((delayed.contact_loss_time - delayed.command_time) - delay - 0.005) <= 1.01e-3
 
 
+def test_the_predicted_creep_before_the_command_is_mujocos_slip(finger_runs):
+    """The held ball creeps against the velocity-product part of the hand's acceleration (-P Jdot qd
+    / b, the prediction's creep, integrated over the wind-up): on the RR at 1 ms about 2.1 mm, which
+    MuJoCo's slip before the command matches within 3 %."""
+    for latency in (0.0, 0.005):
+        report = finger_runs[latency]
+        measured = report.gripper_release.slip
+        predicted = report.gripper["prediction"]["slip"]
+        assert measured > 1e-3
+        assert predicted == pytest.approx(measured, rel=0.03), (predicted, measured)
+        # and the ball leaves from where it crept to: its offset from the tool point at the loss
+        st = report.gripper_release
+        offset = np.asarray(st.ball_position) - np.asarray(st.hand_position)
+        slide = np.asarray(report.gripper["prediction"]["slide"])
+        assert np.linalg.norm(offset) > 1e-3
+        assert np.linalg.norm(slide - offset) < 0.1 * np.linalg.norm(offset), (slide, offset)
+
+
 def test_the_measured_contact_loss_state_flies_to_mujocos_landing(finger_runs):
     for latency in (0.0, 0.005):
         report = finger_runs[latency]

@@ -47,6 +47,9 @@ BALL_RADIUS = 0.033
 RIG_FRAME = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 """The gripper frame in the link's frame: finger axis = link y, across = z (up), approach = link x."""
 
+RIG_HOLD_FROM = 0.05
+"""[s] When the weld lets go on the rig and the pads take the ball's load."""
+
 
 @dataclass(frozen=True)
 class Spin:
@@ -113,9 +116,9 @@ def run_rig(gripper: GripperSpec | None, omega: float, command_time: float, *, t
     chain = SerialChain(model, "tool")
     mech: FingerRelease | WeldRelease
     if names is not None and gripper is not None:
-        mech = FingerRelease(model, names, gripper, hold_from=0.05)
+        mech = FingerRelease(model, names, gripper, hold_from=RIG_HOLD_FROM)
     else:
-        mech = WeldRelease(model, hold_from=0.05)
+        mech = WeldRelease(model, hold_from=RIG_HOLD_FROM)
     ball = mech.ball
     qb, vb = mech.qadr, mech.vadr
     data.qvel[chain.dof_adr[0]] = omega
@@ -165,7 +168,8 @@ def run_rig(gripper: GripperSpec | None, omega: float, command_time: float, *, t
     land = VACUUM.landing(release.ball_position, release.ball_velocity)
     prediction = None
     if gripper is not None:
-        prediction = predict_finger_release(model, chain, Spin(omega), gripper, RIG_FRAME, BALL_MASS, command_time)
+        prediction = predict_finger_release(model, chain, Spin(omega), gripper, RIG_FRAME, BALL_MASS, command_time,
+                                            hold_from=RIG_HOLD_FROM)
     return RigRun(release=release, landing=np.asarray(landing), landing_from_state=np.asarray(land.point),
                   kick_after_loss=kick, prediction=prediction, omega=omega)
 
@@ -179,7 +183,7 @@ def hold_slip(gripper: GripperSpec, omega: float, duration: float = 1.0, timeste
     model = spec.compile()
     data = mujoco.MjData(model)
     chain = SerialChain(model, "tool")
-    mech = FingerRelease(model, names, gripper, hold_from=0.05)
+    mech = FingerRelease(model, names, gripper, hold_from=RIG_HOLD_FROM)
     qb, vb = mech.qadr, mech.vadr
     data.qvel[chain.dof_adr[0]] = omega
     data.qpos[qb:qb + 3] = [1.0, 0.0, 1.0]
@@ -238,7 +242,8 @@ def prediction_grid(omegas=(2.0, 2.5, 3.0), open_speeds=(0.05, 0.1, 0.15), frict
 def grid_table(rows) -> str:
     """The grid as a markdown table (times in ms, speeds in mm/s, distances in mm)."""
     out = ["| omega [rad/s] | open [m/s] | mu | loss after command, MuJoCo / predicted [ms] | "
-           "speed difference, MuJoCo / predicted [mm/s] | slip before command [mm] | clears (pred.) | "
+           "speed difference, MuJoCo / predicted [mm/s] | slip before command, MuJoCo / predicted [mm] | "
+           "clears (pred.) | "
            "landing error of the prediction [mm] | free-flight check [mm] |",
            "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -248,7 +253,8 @@ def grid_table(rows) -> str:
             f"{(run.release.contact_loss_estimate - run.release.command_time) * 1e3:.2f} / "
             f"{(p.contact_loss_time - p.command_time) * 1e3:.2f} | "
             f"{np.linalg.norm(run.release.velocity_difference) * 1e3:.1f} / "
-            f"{np.linalg.norm(p.velocity_difference) * 1e3:.1f} | {run.release.slip * 1e3:.2f} | "
+            f"{np.linalg.norm(p.velocity_difference) * 1e3:.1f} | "
+            f"{run.release.slip * 1e3:.2f} / {p.hold_slip * 1e3:.2f} | "
             f"{'yes' if p.clears else 'no'} | {r.landing_error * 1e3:.2f} | "
             f"{np.linalg.norm(run.landing_from_state - run.landing) * 1e3:.4f} |")
     return "\n".join(out)

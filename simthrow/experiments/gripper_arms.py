@@ -315,7 +315,7 @@ def arm_rows(arms=("rr", "rrr", "6r"), gripper: GripperSpec | None = None, times
                 "dv_mm_s": mm(raw.release.velocity_difference), "dv_pred_mm_s": mm(pred.velocity_difference),
                 "spin": float(np.linalg.norm(raw.release.ball_angular_velocity)),
                 "spin_weld": float(np.linalg.norm(weld.release.ball_angular_velocity)),
-                "slip_mm": raw.release.slip * 1e3,
+                "slip_mm": raw.release.slip * 1e3, "slip_pred_mm": pred.hold_slip * 1e3,
                 "early_miss_mm": mm(early.landing - target), "command_shift_ms": (t_cmd - t_early) * 1e3,
                 "comp_miss_mm": mm(comp.landing - target), "comp_pred_miss_mm": mm(comp_pred.landing - target),
                 "comp_clears_pred": comp_pred.clears, "comp_dv_mm_s": mm(comp.release.velocity_difference),
@@ -327,7 +327,8 @@ def arm_table(rows) -> str:
     """:func:`arm_rows` as a markdown table."""
     out = ["| arm | step [ms] | weld miss [mm] | delay, MuJoCo / pred. [ms] | landing shift [mm] | "
            "prediction error [mm] | clears (pred.) / free-flight check [mm] | speed diff., MuJoCo / pred. [mm/s] | "
-           "spin, fingers / weld [rad/s] | slip [mm] | commanded early by the predicted delay: miss [mm] | "
+           "spin, fingers / weld [rad/s] | slip, MuJoCo / pred. [mm] | "
+           "commanded early by the predicted delay: miss [mm] | "
            "compensated (command shift [ms]): miss, MuJoCo / pred. [mm] |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -335,7 +336,8 @@ def arm_table(rows) -> str:
             f"| {r['arm']} | {r['timestep_ms']:g} | {r['weld_miss_mm']:.3f} | {r['delay_ms']:.2f} / "
             f"{r['delay_pred_ms']:.2f} | {r['shift_mm']:.1f} | {r['pred_error_mm']:.1f} | "
             f"{'yes' if r['clears_pred'] else 'no'} / {r['free_flight_mm']:.3f} | {r['dv_mm_s']:.1f} / "
-            f"{r['dv_pred_mm_s']:.1f} | {r['spin']:.2f} / {r['spin_weld']:.2f} | {r['slip_mm']:.2f} | "
+            f"{r['dv_pred_mm_s']:.1f} | {r['spin']:.2f} / {r['spin_weld']:.2f} | "
+            f"{r['slip_mm']:.2f} / {r['slip_pred_mm']:.2f} | "
             f"{r['early_miss_mm']:.1f} | ({r['command_shift_ms']:+.2f}) {r['comp_miss_mm']:.1f} / "
             f"{r['comp_pred_miss_mm']:.1f} |")
     return "\n".join(out)

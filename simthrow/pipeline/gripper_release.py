@@ -159,7 +159,7 @@ def predict_release(setup: GripperSetup, trajectory, command_time: float):
         return None
     s = setup.scene
     return predict_finger_release(s.model, s.chain, trajectory, setup.choice.fingers, setup.frame, s.ball.mass,
-                                  command_time)
+                                  command_time, hold_from=HOLD_FROM)
 
 
 def command_lead(setup: GripperSetup, trajectory) -> tuple:

@@ -21,9 +21,22 @@ most ``2 mu N``. The grasp holds while ``m |D| <= 2 mu N``, so the squeeze each 
 
 The finger release, predicted
 -----------------------------
+The creep. Held, the ball does not stay at the tool point in MuJoCo: a friction row's reference
+acceleration is ``-b v_t`` on ``J qacc`` and leaves out ``Jdot qd`` (:mod:`simthrow.model.gripper`),
+so the relative velocity settles at ``v_t = -P Jdot qd / b``: the held ball drifts against the
+velocity-product part of the hand's acceleration, in the face plane (P projects onto it; along the
+finger axis the pads' normal rows, which have a position term, hold it). Averaged over the two
+pads, whose contact points lie either side of the ball's centre on the finger axis, the terms of
+the ball's own spin and of the offset cancel, and ``Jdot qd`` is the tool point's. :func:`creep`
+integrates it from the pads' taking the load to the command (``b = 2 / h``: about 2-4 mm at a 1 ms
+step on the study arms, a quarter of that at 0.25 ms), and on to the slide's onset; the ball's
+offset s then enters the hold's demand below and the state that flies. The slide starts from rest
+relative to the hand: the creep velocity (15-25 mm/s at 1 ms) is not carried over.
+
 After the open command at t_c the fingers start moving at ``t_s = t_c + latency`` and the pad force
 falls as ``N(t) = F - kp (open_speed / 2) (t - t_s)`` (:mod:`simthrow.model.gripper`), reaching
-zero at ``t_0 = t_s + 2 F / (kp open_speed)``. The ball sticks while ``m |D| <= 2 mu N(t)``; from
+zero at ``t_0 = t_s + 2 F / (kp open_speed)``. The ball sticks while ``m |D| <= 2 mu N(t)`` (D taken
+at the crept offset); from
 the first instant it does not, it slides over the pads. In the gripper frame (rotating with w) its
 position s relative to the tool point obeys, in the face plane,
 
@@ -38,7 +51,9 @@ circle of radius R at speed v the slide is radial under ``a_c = v^2 / R``, as in
 linear loss of squeeze the slide lasts ``tau = m a / (2 mu k)`` (k = kp open_speed / 2, a = |D|),
 covers ``a tau^2 / 6`` and ends ``a tau / 2`` faster than the hand. What the prediction leaves out:
 the finger's inertia and servo damping (the pads are taken to hold still until N = 0), the
-contact's compliance, the torsional friction, and the time step of the simulation.
+contact's compliance (MuJoCo's pads keep touching the ball for 0.7-2.7 ms after t_0, with about
+1 N, docs/gripper.md), the torsional friction, and the time step of the simulation (but for the
+creep, which scales with it).
 
 The release mechanism
 ---------------------
@@ -74,7 +89,7 @@ import numpy as np
 from simthrow.errors import InputError, ModelError
 from simthrow.flight.base import FlightModel
 from simthrow.flight.vacuum import VACUUM
-from simthrow.model.gripper import CupNames, FingerNames, GripperSpec
+from simthrow.model.gripper import FRICTION_DAMPING_STEPS, CupNames, FingerNames, GripperSpec
 from simthrow.model.kinematics import SerialChain
 
 # --- the hand's motion ------------------------------------------------------------------------------
@@ -83,7 +98,8 @@ from simthrow.model.kinematics import SerialChain
 class HandMotion:
     """The tool point and the gripper frame at times (N,) [s]: position, velocity, acceleration (N, 3)
     [m, m/s, m/s^2]; rotation (N, 3, 3): the gripper frame's axes (columns) in the world; omega,
-    alpha (N, 3) [rad/s, rad/s^2]: the hand's angular velocity and acceleration in the world."""
+    alpha (N, 3) [rad/s, rad/s^2]: the hand's angular velocity and acceleration in the world;
+    velocity_product (N, 3) [m/s^2]: the part ``Jdot qd`` of the acceleration."""
 
     times: np.ndarray
     position: np.ndarray
@@ -92,9 +108,11 @@ class HandMotion:
     rotation: np.ndarray
     omega: np.ndarray
     alpha: np.ndarray
+    velocity_product: np.ndarray
 
     def __post_init__(self):
-        for name in ("times", "position", "velocity", "acceleration", "rotation", "omega", "alpha"):
+        for name in ("times", "position", "velocity", "acceleration", "rotation", "omega", "alpha",
+                     "velocity_product"):
             getattr(self, name).setflags(write=False)
 
     def specific_force(self, gravity) -> np.ndarray:
@@ -113,7 +131,8 @@ def hand_motion(model: mujoco.MjModel, chain: SerialChain, trajectory, times, fr
     t = np.atleast_1d(np.asarray(times, dtype=float))
     q, qd, qdd = (np.atleast_2d(x) for x in trajectory.sample(t))
     st = chain.state(q, qd)
-    acc = np.einsum("nck,nk->nc", st.jacobian, qdd) + np.einsum("nck,nk->nc", st.dvel_dq, qd)
+    vp = np.einsum("nck,nk->nc", st.dvel_dq, qd)
+    acc = np.einsum("nck,nk->nc", st.jacobian, qdd) + vp
     w_k = qd[:, :, None] * st.axes  # (N, n, 3)
     omega = w_k.sum(axis=1)
     before = np.cumsum(w_k, axis=1) - w_k
@@ -128,7 +147,7 @@ def hand_motion(model: mujoco.MjModel, chain: SerialChain, trajectory, times, fr
         mujoco.mj_kinematics(model, data)
         rot[i] = data.xmat[holder].reshape(3, 3) @ frame
     return HandMotion(times=t, position=st.position, velocity=st.velocity, acceleration=acc, rotation=rot,
-                      omega=omega, alpha=alpha)
+                      omega=omega, alpha=alpha, velocity_product=vp)
 
 
 FREE_PATH_HORIZON = 0.05
@@ -268,7 +287,9 @@ class FingerReleasePrediction:
     exit: "loosened" (the squeeze reached zero) or "pad edge"; landing (2,) [m] and flight_time [s];
     clears: whether the free ball leaves the pads without touching one again (a turning hand swings
     the trailing pad into the ball's straight path; the pads opening at half the gap speed from the
-    loss must stay ahead of it until the ball is past their edges), and recontact_time [s] if not."""
+    loss must stay ahead of it until the ball is past their edges), and recontact_time [s] if not;
+    hold_slip [m]: how far the held ball crept from the tool point before the command (the
+    simulation's creep, module docstring; MuJoCo's counterpart is the release's ``slip``)."""
 
     command_time: float
     contact_loss_time: float
@@ -284,6 +305,7 @@ class FingerReleasePrediction:
     flight_time: float
     clears: bool = True
     recontact_time: float | None = None
+    hold_slip: float = 0.0
 
     def to_dict(self) -> dict:
         def vec(x):
@@ -294,16 +316,26 @@ class FingerReleasePrediction:
                 "ball_velocity": vec(self.ball_velocity), "hand_position": vec(self.hand_position),
                 "hand_velocity": vec(self.hand_velocity), "velocity_difference": vec(self.velocity_difference),
                 "slide": vec(self.slide), "exit": self.exit, "landing": vec(self.landing),
-                "flight_time": self.flight_time}
+                "flight_time": self.flight_time, "slip": self.hold_slip}
 
 
 def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory, gripper: GripperSpec,
                            frame_in_holder, ball_mass: float, command_time: float, *,
-                           flight: FlightModel = VACUUM, dt: float = 1e-5) -> FingerReleasePrediction:
+                           flight: FlightModel = VACUUM, dt: float = 1e-5, hold_from: float = 0.0,
+                           creep_damping: float | None = None) -> FingerReleasePrediction:
     """Predict when, where and how fast the ball leaves the fingers after an open command at
-    ``command_time`` [s] (module docstring), integrating the slide with step ``dt`` [s]."""
+    ``command_time`` [s] (module docstring), integrating the slide with step ``dt`` [s].
+
+    hold_from [s]: when the pads took the ball's load (the creep runs from then on);
+    creep_damping [1/s]: the friction rows' velocity feedback b of the simulation whose release is
+    predicted (None: that of :func:`simthrow.model.gripper.friction_solref` at the model's
+    timestep; ``math.inf``: no creep, a gripper whose friction holds without drifting)."""
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"prediction step must be positive, got {dt}")
+    b = (FRICTION_DAMPING_STEPS / float(model.opt.timestep) if creep_damping is None
+         else float(creep_damping))
+    if not b > 0:
+        raise InputError(f"creep damping must be positive, got {creep_damping}")
     m = float(ball_mass)
     mu = gripper.friction
     gravity = np.asarray(model.opt.gravity, dtype=float)
@@ -312,19 +344,27 @@ def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory
     n = int(math.ceil((t_0 - t_c) / dt)) + 1
     ts = np.linspace(t_c, t_0, n)
     mo = hand_motion(model, chain, trajectory, ts, frame_in_holder)
-    # Stick: the first sample where the friction can no longer hold the ball at the tool point.
+    # The creep while the ball sticks: s' = -P Jdot qd / b in the face plane (module docstring).
+    s_hold = creep(model, chain, trajectory, frame_in_holder, hold_from, t_c, b)
+    creep_v = _creep_velocity(mo, b)
+    s_stick = s_hold + np.concatenate([np.zeros((1, 3)),
+                                       np.cumsum(0.5 * np.diff(ts)[:, None] * (creep_v[1:] + creep_v[:-1]), axis=0)])
+    # Stick: the first sample where the friction can no longer hold the ball where it is.
     f_frame = mo.in_frame(mo.specific_force(gravity))
-    demand = m * np.hypot(f_frame[:, 1], f_frame[:, 2])
+    w_f = np.einsum("nji,nj->ni", mo.rotation, mo.omega)
+    al_f = np.einsum("nji,nj->ni", mo.rotation, mo.alpha)
+    d_stick = f_frame + np.cross(al_f, s_stick) + np.cross(w_f, np.cross(w_f, s_stick))
+    demand = m * np.hypot(d_stick[:, 1], d_stick[:, 2])
     capacity = 2.0 * mu * gripper.pad_force(ts - t_c)
     slipping = np.flatnonzero(demand > capacity)
-    s = np.zeros(3)  # relative position and velocity in the gripper frame
-    sd = np.zeros(3)
     exit_kind = "loosened"
     k_end = n - 1
     slip_start = None
     edge = np.array([np.inf, 0.5 * gripper.pad_width, 0.5 * gripper.pad_length])
+    k0 = int(slipping[0]) if slipping.size else n - 1
+    s = s_stick[k0].copy()  # relative position and velocity in the gripper frame; the slide starts
+    sd = np.zeros(3)        # from rest relative to the hand (the creep velocity is not carried over)
     if slipping.size:
-        k0 = int(slipping[0])
         slip_start = float(ts[k0])
         plane = np.array([0.0, 1.0, 1.0])
         for k in range(k0, n - 1):
@@ -363,7 +403,32 @@ def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory
         ball_velocity=v, hand_position=mo.position[k_end].copy(), hand_velocity=mo.velocity[k_end].copy(),
         velocity_difference=v - mo.velocity[k_end], slide=rs, exit=exit_kind,
         landing=np.asarray(land.point, dtype=float), flight_time=float(land.time),
-        clears=recontact is None, recontact_time=recontact)
+        clears=recontact is None, recontact_time=recontact, hold_slip=float(np.linalg.norm(s_hold)))
+
+
+def _creep_velocity(motion: HandMotion, b: float) -> np.ndarray:
+    """(N, 3) The held ball's creep velocity relative to the hand, in the gripper frame [m/s]:
+    ``-P Jdot qd / b`` in the face plane, none along the finger axis (module docstring)."""
+    v = -motion.in_frame(motion.velocity_product) / b
+    v[:, 0] = 0.0
+    return v
+
+
+CREEP_STEP = 1e-3
+"""[s] Sample spacing of the creep integral over the hold (the creep velocity follows the plan's
+velocities, smooth on that scale)."""
+
+
+def creep(model: mujoco.MjModel, chain: SerialChain, trajectory, frame_in_holder, t_from: float, t_to: float,
+          b: float) -> np.ndarray:
+    """(3,) [m] How far the held ball creeps relative to the tool point, in the gripper frame,
+    from ``t_from`` to ``t_to`` [s] under friction rows with velocity feedback ``b`` [1/s] (module
+    docstring); zero when ``t_to <= t_from`` or b is infinite."""
+    if not t_to > t_from or math.isinf(b):
+        return np.zeros(3)
+    ts = np.linspace(t_from, t_to, max(2, int(math.ceil((t_to - t_from) / CREEP_STEP)) + 1))
+    v = _creep_velocity(hand_motion(model, chain, trajectory, ts, frame_in_holder), b)
+    return 0.5 * (np.diff(ts)[:, None] * (v[1:] + v[:-1])).sum(axis=0)
 
 
 def _recontact(model, chain, trajectory, gripper: GripperSpec, frame_in_holder, t_loss: float, x, v, gravity,
