@@ -104,6 +104,20 @@ def test_prediction_agrees_with_mujoco_within_its_stated_error():
         assert r.landing_error < 7e-3
 
 
+def test_on_the_rr_the_prediction_lands_within_5_mm_of_mujoco_across_opening_speeds_and_frictions():
+    """The study RR's farthest throw at 1 ms, the fingers commanded at the planned release, opening at
+    0.05-0.15 m/s with mu 0.5 and 1: the prediction (creep included) lands within its stated 5 mm of
+    MuJoCo's ball (0.7-4.4 mm measured, docs/gripper.md), and the loss within 2 ms of its instant."""
+    from simthrow.experiments.gripper_arms import prediction_rows
+
+    rows = prediction_rows(arms=("rr",))
+    assert len(rows) == 6
+    for r in rows:
+        assert r["clears_pred"] and r["recontacts"] == 0 and r["free_flight_mm"] < 1e-3
+        assert abs(r["delay_ms"] - r["delay_pred_ms"]) <= 2.0, r
+        assert r["pred_error_mm"] < 5.0, r
+
+
 @pytest.mark.parametrize("timestep", [1e-3, 2.5e-4])
 def test_the_predicted_creep_is_the_closed_form_on_the_rig_and_mujocos_slip(timestep):
     """A ball held on the rig's circle (radius 1 m, omega 3 rad/s) creeps outward, along the

@@ -370,3 +370,18 @@ def test_on_a_planar_arm_the_finger_axis_is_the_normal_of_the_arms_plane(rr_arm)
     axis_world = data.xmat[holder].reshape(3, 3) @ frame[:, 0]
     hinge = data.xaxis[scene.chain.joint_ids[0]]
     assert abs(axis_world @ hinge) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_the_study_loop_follows_a_catch_after_the_first_loss():
+    """On the 6R at a 0.25 ms step the trailing pad touches the ball once more after the first contact
+    loss (docs/gripper.md). The study loop then flies the last loss, as the rollout does: its vacuum
+    flight lands where MuJoCo's ball does (13 mm off when the first loss was kept)."""
+    from simthrow.experiments.gripper_arms import finger_mechanism, finger_scene, loop
+
+    arm = Arm.builtin("6r")
+    traj = plan(arm).trajectory
+    fs = finger_scene(arm, gripper("robotiq-2f85", grip_force=SQUEEZE), timestep=2.5e-4, trajectory=traj)
+    run = loop(fs.scene, traj, finger_mechanism(fs), float(traj.release_time))
+    assert len(run.recontacts) >= 1
+    assert run.release.contact_loss_time > run.first_contact_loss
+    assert np.linalg.norm(run.landing_from_state - run.landing) < 1e-6

@@ -33,6 +33,7 @@ from simthrow.model.motors import chain_motors
 from simthrow.model.scene import BallScene, ThrowScene, build_scene
 from simthrow.simulate.dynamics import InverseDynamics
 from simthrow.simulate.grasp import FingerRelease, ReleaseState, WeldRelease
+from simthrow.simulate.rollout import FREE_FLIGHT_TOL, RECONTACT_DISTANCE
 
 GAINS = (60.0, 1.0)
 """Feedback natural frequency [rad/s] and damping ratio (the rollout's defaults)."""
@@ -107,12 +108,15 @@ def weld_scene(arm: Arm, timestep: float | None = None) -> ThrowScene:
 
 @dataclass(frozen=True)
 class ArmRun:
-    """One throw of :func:`loop`: the release state, the landing (2,) [m] of MuJoCo's ball, and the
-    vacuum landing (2,) of the release state."""
+    """One throw of :func:`loop`: the release state (the last contact loss), the landing (2,) [m] of
+    MuJoCo's ball, the vacuum landing (2,) of the release state, the first contact loss [s] and the
+    instants [s] the gripper touched the ball again after it."""
 
     release: ReleaseState
     landing: np.ndarray
     landing_from_state: np.ndarray
+    first_contact_loss: float = float("nan")
+    recontacts: tuple = ()
 
 
 def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settle: float = 0.05,
@@ -120,7 +124,11 @@ def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settl
     """Step ``trajectory`` in ``scene`` with the rollout's control law; the mechanism
     (:mod:`simthrow.simulate.grasp`) gets its open command at ``command_time`` [s], at the start of
     the step that holds it (the fingers' ramp starts at the instant itself; the weld is released at
-    that step's start, so give it a step boundary); the ball flies until its centre crosses z = 0."""
+    that step's start, so give it a step boundary); the ball flies until its centre crosses z = 0.
+    After the first contact loss the loop watches for the gripper catching the ball again, as the
+    rollout does (:data:`simthrow.simulate.rollout.RECONTACT_DISTANCE`): a contact force back at a
+    step boundary, or a velocity change over a step other than g h; the release that flies is then
+    the last loss. The feedforward stops carrying the ball at the first."""
     model = scene.model
     chain = scene.chain
     motors = scene.motors if scene.motors is not None else chain_motors(model, chain)
@@ -152,14 +160,32 @@ def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settl
     landing = None
     start = None
     z_prev = None
+    first_loss = float("nan")
+    recontacts: list = []
+    watching, touching = True, False
+    v_prev = data.qvel[bv:bv + 3].copy()
+    gravity = np.asarray(model.opt.gravity, dtype=float)
     for k in range(k_max):
         t = float(times[k])
         if k == k_cmd:
             mechanism.command(data, command_time)  # the fingers' ramp starts at that instant
         if release is None and mechanism.command_time is not None and mechanism.contact_lost(model, data):
             release = mechanism.state_at_loss(model, data, t)
+            first_loss = t
             z_prev = float(release.ball_position[2])
         elif release is not None:
+            if watching:
+                lost = mechanism.contact_lost(model, data)
+                dv = data.qvel[bv:bv + 3] - v_prev - gravity * h
+                if (float(np.max(np.abs(dv))) > FREE_FLIGHT_TOL or not lost) and not touching:
+                    touching = True  # the gripper caught the ball again
+                    recontacts.append(t)
+                if lost and touching:  # and let go of it again: this is the release that flies
+                    touching = False
+                    release = mechanism.state_at_loss(model, data, t)
+                elif lost and np.linalg.norm(data.xpos[ball.body_id] - data.site_xpos[chain.site_id]) > \
+                        RECONTACT_DISTANCE:
+                    watching = False
             z = float(data.xpos[ball.body_id][2])
             if z_prev is not None and z_prev > 0.0 >= z and start is not None:
                 p0, v0 = start
@@ -175,13 +201,15 @@ def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settl
         data.ctrl[motors.ids] = tau_ff / motors.gain
         if release is not None:
             start = (data.xpos[ball.body_id].copy(), data.qvel[bv:bv + 3].copy())
+        v_prev = data.qvel[bv:bv + 3].copy()
         mujoco.mj_step(model, data)
         if data.warning.number.any():
             raise RuntimeError(f"MuJoCo warning at t = {t:.4f} s")
     if release is None or landing is None:
         raise RuntimeError("the ball was not released or did not land")
     land = VACUUM.landing(release.ball_position, release.ball_velocity)
-    return ArmRun(release=release, landing=np.asarray(landing), landing_from_state=np.asarray(land.point))
+    return ArmRun(release=release, landing=np.asarray(landing), landing_from_state=np.asarray(land.point),
+                  first_contact_loss=first_loss, recontacts=tuple(recontacts))
 
 
 def weld_mechanism(scene: ThrowScene) -> WeldRelease:
@@ -323,6 +351,102 @@ def arm_rows(arms=("rr", "rrr", "6r"), gripper: GripperSpec | None = None, times
     return rows
 
 
+def prediction_rows(arms=("rr", "rrr", "6r"), open_speeds=(0.05, 0.1, 0.15), frictions=(0.5, 1.0), *,
+                    grip_force: float = 20.0, timestep: float | None = None) -> list:
+    """The uncompensated finger release against its prediction on the study arms' farthest throws,
+    over opening speeds [m/s] and frictions, with a Robotiq 2F-85 at ``grip_force`` [N]: dicts of
+    numbers in mm, ms and mm/s (docs/gripper.md)."""
+    from simthrow.model.gripper import gripper as catalogue
+    from simthrow.pipeline.throw import plan
+    from simthrow.simulate.grasp import predict_finger_release
+
+    rows = []
+    for name in arms:
+        arm = Arm.builtin(name)
+        traj = plan(arm).trajectory
+        t_r = float(traj.release_time)
+        for speed in open_speeds:
+            for mu in frictions:
+                g = catalogue("robotiq-2f85", grip_force=grip_force, open_speed=speed, friction=mu)
+                fs = finger_scene(arm, g, timestep=timestep, trajectory=traj)
+                s = fs.scene
+                pred = predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_r)
+                raw = loop(s, traj, finger_mechanism(fs), t_r)
+                rows.append({
+                    "arm": name, "open_speed": speed, "friction": mu,
+                    "delay_ms": (raw.release.contact_loss_estimate - t_r) * 1e3,
+                    "delay_pred_ms": (pred.contact_loss_time - t_r) * 1e3,
+                    "slip_mm": raw.release.slip * 1e3, "slip_pred_mm": pred.hold_slip * 1e3,
+                    "dv_mm_s": float(np.linalg.norm(raw.release.velocity_difference)) * 1e3,
+                    "dv_pred_mm_s": float(np.linalg.norm(pred.velocity_difference)) * 1e3,
+                    "clears_pred": pred.clears,
+                    "free_flight_mm": float(np.linalg.norm(raw.landing_from_state - raw.landing)) * 1e3,
+                    "recontacts": len(raw.recontacts),
+                    "pred_error_mm": float(np.linalg.norm(pred.landing - raw.landing)) * 1e3})
+    return rows
+
+
+def prediction_table(rows) -> str:
+    """:func:`prediction_rows` as a markdown table."""
+    out = ["| arm | open [m/s] | mu | loss after command, MuJoCo / pred. [ms] | slip, MuJoCo / pred. [mm] | "
+           "speed diff., MuJoCo / pred. [mm/s] | clears (pred.) / caught again / free-flight check [mm] | "
+           "prediction error [mm] |",
+           "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(
+            f"| {r['arm']} | {r['open_speed']:g} | {r['friction']:g} | "
+            f"{r['delay_ms']:.2f} / {r['delay_pred_ms']:.2f} | "
+            f"{r['slip_mm']:.2f} / {r['slip_pred_mm']:.2f} | {r['dv_mm_s']:.1f} / {r['dv_pred_mm_s']:.1f} | "
+            f"{'yes' if r['clears_pred'] else 'no'} / {r['recontacts']} / {r['free_flight_mm']:.3f} | "
+            f"{r['pred_error_mm']:.1f} |")
+    return "\n".join(out)
+
+
+STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
+"""[s] The timesteps of :func:`step_rows`, halving from the validation's 1 ms; the last is the reference."""
+
+
+def step_rows(arms=("rr", "rrr", "6r"), steps=STEPS, gripper: GripperSpec | None = None) -> list:
+    """How MuJoCo's uncompensated finger release depends on the timestep: for each arm and step, the
+    contact loss, the landing's distance from the landing at the smallest step, the free-flight check
+    and the prediction's error (dicts of numbers in ms and mm, docs/gripper.md)."""
+    from simthrow.model.gripper import gripper as catalogue
+    from simthrow.pipeline.throw import plan
+    from simthrow.simulate.grasp import predict_finger_release
+
+    g = gripper if gripper is not None else catalogue("robotiq-2f85", grip_force=20.0)
+    rows = []
+    for name in arms:
+        arm = Arm.builtin(name)
+        traj = plan(arm).trajectory
+        t_r = float(traj.release_time)
+        runs = []
+        for h in steps:
+            fs = finger_scene(arm, g, timestep=h, trajectory=traj)
+            s = fs.scene
+            runs.append((h, loop(s, traj, finger_mechanism(fs), t_r),
+                         predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_r)))
+        ref = runs[-1][1].landing
+        for h, run, pred in runs:
+            rows.append({"arm": name, "timestep_ms": h * 1e3,
+                         "delay_ms": (run.release.contact_loss_estimate - t_r) * 1e3,
+                         "from_finest_mm": float(np.linalg.norm(run.landing - ref)) * 1e3,
+                         "free_flight_mm": float(np.linalg.norm(run.landing_from_state - run.landing)) * 1e3,
+                         "recontacts": len(run.recontacts),
+                         "pred_error_mm": float(np.linalg.norm(pred.landing - run.landing)) * 1e3})
+    return rows
+
+
+def step_table(rows) -> str:
+    """:func:`step_rows` as a markdown table."""
+    out = ["| arm | step [ms] | loss after command [ms] | caught again | landing from the smallest step's [mm] | "
+           "free-flight check [mm] | prediction error [mm] |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['arm']} | {r['timestep_ms']:g} | {r['delay_ms']:.2f} | {r['recontacts']} | "
+                   f"{r['from_finest_mm']:.1f} | {r['free_flight_mm']:.3f} | {r['pred_error_mm']:.1f} |")
+    return "\n".join(out)
+
+
 def arm_table(rows) -> str:
     """:func:`arm_rows` as a markdown table."""
     out = ["| arm | step [ms] | weld miss [mm] | delay, MuJoCo / pred. [ms] | landing shift [mm] | "
@@ -360,5 +484,9 @@ def report() -> str:
     parts += ["", "## A hard grasp (20 N, mu 1) held for 1 s", "", "| omega [rad/s] | slip [mm] |", "|---|---|"]
     for omega in (0.0, 2.0, 3.0):
         parts.append(f"| {omega:g} | {hold_slip(catalogue('robotiq-2f85', grip_force=20.0), omega)[0] * 1e3:.5f} |")
-    parts += ["", "## The study arms (Robotiq 2F-85 at 20 N, 0.15 m/s)", "", arm_table(arm_rows())]
+    parts += ["", "## The study arms (Robotiq 2F-85 at 20 N, 0.15 m/s)", "", arm_table(arm_rows()),
+              "", "## The prediction on the study arms (Robotiq 2F-85 at 20 N, RK4 1 ms)", "",
+              prediction_table(prediction_rows()),
+              "", "## The finger release against the timestep (Robotiq 2F-85 at 20 N, 0.15 m/s)", "",
+              step_table(step_rows())]
     return "\n".join(parts)

@@ -97,7 +97,7 @@ if TYPE_CHECKING:  # the export stage imports this module at run time
     from simthrow.export.stream import SampledTrajectory
 
 _RESIDUAL_TOL = 1e-9  # [m, rad] weld residual allowed at the start (the ball is placed in the grip)
-_FREE_FLIGHT_TOL = 1e-9  # [m/s] a free ball's velocity change over a step may differ from g h by this much
+FREE_FLIGHT_TOL = 1e-9  # [m/s] a free ball's velocity change over a step may differ from g h by this much
 
 
 @dataclass(frozen=True)
@@ -448,7 +448,7 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory | SampledTrajectory, *, scene
                     # constant acceleration exactly): anything else is a touch within the step, which the
                     # contact forces at the step ends may not show.
                     dv = qvel_log[k, bv:bv + 3] - qvel_log[k - 1, bv:bv + 3] - gravity * h
-                    hit = not in_air and float(np.max(np.abs(dv))) > _FREE_FLIGHT_TOL
+                    hit = not in_air and float(np.max(np.abs(dv))) > FREE_FLIGHT_TOL
                     if (hit or not lost) and not touching:  # the gripper caught the ball again
                         touching = True
                         recontacts.append(float(times[k]))
