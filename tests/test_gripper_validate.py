@@ -385,3 +385,18 @@ def test_the_study_loop_follows_a_catch_after_the_first_loss():
     assert len(run.recontacts) >= 1
     assert run.release.contact_loss_time > run.first_contact_loss
     assert np.linalg.norm(run.landing_from_state - run.landing) < 1e-6
+
+
+def test_the_text_report_gives_the_measured_and_the_predicted_slip(capsys):
+    """`validate --gripper fingers` prints the slip before the command twice: MuJoCo's (the gripper
+    line) and the prediction's creep (the predicted line); on the RR at 1 ms they agree within 3 %."""
+    import re
+
+    code = main(["validate", "--arm", "rr", "--gripper", "fingers", "--grip-force", str(SQUEEZE)])
+    out = capsys.readouterr().out
+    assert code == 1  # a measured release fails the 1 mm bound against the planned landing
+    measured = re.search(r"gripper .*slip before the command ([0-9.]+) mm", out)
+    predicted = re.search(r"predicted .*slip before the command ([0-9.]+) mm", out)
+    assert measured and predicted, out
+    assert float(predicted.group(1)) == pytest.approx(float(measured.group(1)), rel=0.03)
+    assert float(measured.group(1)) > 1.0
