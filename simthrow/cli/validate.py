@@ -161,8 +161,8 @@ def gripper_lines(report: ValidationReport) -> list:
     lines = release_lines(st, report.rollout, g.get("fingers", {}).get("name", ""))
     pred = g.get("prediction")
     if pred is not None:
-        lines.append(f"    predicted         contact loss at {pred['contact_loss_time']:.4f} s, slip before the command "
-                     f"{pred['slip'] * 1e3:.3f} mm, ball - hand "
+        lines.append(f"    predicted         contact loss at {pred['contact_loss_time']:.4f} s, "
+                     f"slip before the command {pred['slip'] * 1e3:.3f} mm, ball - hand "
                      f"{fmt_vec([x * 1e3 for x in pred['velocity_difference']], '{:+.1f}')} mm/s, landing "
                      f"{pred['landing_error'] * 1e3:.1f} mm from MuJoCo's")
     c = report.compensation

@@ -372,18 +372,21 @@ def prediction_rows(arms=("rr", "rrr", "6r"), open_speeds=(0.05, 0.1, 0.15), fri
                 s = fs.scene
                 pred = predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_r)
                 raw = loop(s, traj, finger_mechanism(fs), t_r)
-                rows.append({
-                    "arm": name, "open_speed": speed, "friction": mu,
-                    "delay_ms": (raw.release.contact_loss_estimate - t_r) * 1e3,
-                    "delay_pred_ms": (pred.contact_loss_time - t_r) * 1e3,
-                    "slip_mm": raw.release.slip * 1e3, "slip_pred_mm": pred.hold_slip * 1e3,
-                    "dv_mm_s": float(np.linalg.norm(raw.release.velocity_difference)) * 1e3,
-                    "dv_pred_mm_s": float(np.linalg.norm(pred.velocity_difference)) * 1e3,
-                    "clears_pred": pred.clears,
-                    "free_flight_mm": float(np.linalg.norm(raw.landing_from_state - raw.landing)) * 1e3,
-                    "recontacts": len(raw.recontacts),
-                    "pred_error_mm": float(np.linalg.norm(pred.landing - raw.landing)) * 1e3})
+                rows.append({"arm": name, "open_speed": speed, "friction": mu, **_release_numbers(raw, pred, t_r)})
     return rows
+
+
+def _release_numbers(run: ArmRun, pred, t_r: float) -> dict:
+    """One uncompensated finger throw against its prediction, in ms, mm and mm/s."""
+    return {"delay_ms": (run.release.contact_loss_estimate - t_r) * 1e3,
+            "delay_pred_ms": (pred.contact_loss_time - t_r) * 1e3,
+            "slip_mm": run.release.slip * 1e3, "slip_pred_mm": pred.hold_slip * 1e3,
+            "dv_mm_s": float(np.linalg.norm(run.release.velocity_difference)) * 1e3,
+            "dv_pred_mm_s": float(np.linalg.norm(pred.velocity_difference)) * 1e3,
+            "clears_pred": pred.clears,
+            "free_flight_mm": float(np.linalg.norm(run.landing_from_state - run.landing)) * 1e3,
+            "recontacts": len(run.recontacts),
+            "pred_error_mm": float(np.linalg.norm(pred.landing - run.landing)) * 1e3}
 
 
 def prediction_table(rows) -> str:
@@ -429,11 +432,8 @@ def step_rows(arms=("rr", "rrr", "6r"), steps=STEPS, gripper: GripperSpec | None
         ref = runs[-1][1].landing
         for h, run, pred in runs:
             rows.append({"arm": name, "timestep_ms": h * 1e3,
-                         "delay_ms": (run.release.contact_loss_estimate - t_r) * 1e3,
                          "from_finest_mm": float(np.linalg.norm(run.landing - ref)) * 1e3,
-                         "free_flight_mm": float(np.linalg.norm(run.landing_from_state - run.landing)) * 1e3,
-                         "recontacts": len(run.recontacts),
-                         "pred_error_mm": float(np.linalg.norm(pred.landing - run.landing)) * 1e3})
+                         **_release_numbers(run, pred, t_r)})
     return rows
 
 
