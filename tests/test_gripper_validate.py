@@ -375,7 +375,7 @@ def test_on_a_planar_arm_the_finger_axis_is_the_normal_of_the_arms_plane(rr_arm)
 def test_the_study_loop_follows_a_catch_after_the_first_loss():
     """On the 6R at a 0.25 ms step the trailing pad touches the ball once more after the first contact
     loss (docs/gripper.md). The study loop then flies the last loss, as the rollout does: its vacuum
-    flight lands where MuJoCo's ball does (13 mm off when the first loss was kept)."""
+    flight lands where MuJoCo's ball does (it does not when the first loss is kept)."""
     from simthrow.experiments.gripper_arms import finger_mechanism, finger_scene, loop
 
     arm = Arm.builtin("6r")
@@ -400,3 +400,27 @@ def test_the_text_report_gives_the_measured_and_the_predicted_slip(capsys):
     assert measured and predicted, out
     assert float(predicted.group(1)) == pytest.approx(float(measured.group(1)), rel=0.03)
     assert float(measured.group(1)) > 1.0
+
+
+@pytest.mark.parametrize("name", ["rr", "rrr", "6r"])
+def test_at_the_stiff_contact_limit_the_predicted_release_lands_within_5_mm_of_mujocos(name):
+    """The prediction holds the pads rigid. MuJoCo's contacts stiffen with the step (solref time
+    constant 4 h), and at a 0.0625 ms step its finger release on each study arm's farthest throw
+    (20 N, 0.15 m/s, mu 1, commanded at the planned release) comes within 0.5 ms of the predicted
+    contact loss and lands within 5 mm of the predicted landing (0.1 / 1.9 / 4.1 mm measured; at
+    1 ms, with 4 ms contacts, 0.9 / 16.3 / 41.3 mm; with the time constant held at 4 ms at the fine
+    step 6.5 / 56 / 60 mm, docs/gripper.md)."""
+    from simthrow.experiments.gripper_arms import finger_mechanism, finger_scene, loop
+    from simthrow.simulate.grasp import predict_finger_release
+
+    arm = Arm.builtin(name)
+    traj = plan(arm).trajectory
+    t_r = float(traj.release_time)
+    g = gripper("robotiq-2f85", grip_force=SQUEEZE)
+    fs = finger_scene(arm, g, timestep=6.25e-5, trajectory=traj)
+    s = fs.scene
+    run = loop(s, traj, finger_mechanism(fs), t_r)
+    pred = predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_r)
+    assert np.linalg.norm(run.landing_from_state - run.landing) < 1e-6  # the last loss is what flies
+    assert abs(run.release.contact_loss_estimate - pred.contact_loss_time) < 5e-4
+    assert np.linalg.norm(pred.landing - run.landing) < 5e-3

@@ -89,7 +89,10 @@ PATCH_RADIUS = 0.003
 CONTACT_OPTIONS = {"cone": mujoco.mjtCone.mjCONE_ELLIPTIC, "impratio": 10.0, "noslip_iterations": 20}
 """Simulation options the contacts need (module docstring); they change nothing without contacts."""
 CONTACT_TIMECONST_STEPS = 4
-"""The contact's solref time constant in timesteps (at least 4 ms), like the weld's."""
+"""The ball contacts' solref time constant in timesteps: 4 ms at the validation's 1 ms step, and
+proportionally stiffer at smaller steps, so that the finger release converges with the step to the
+rigid-pad release that :func:`simthrow.simulate.grasp.predict_finger_release` models (with a 4 ms
+floor it did not: docs/gripper.md, "MuJoCo's own step dependence")."""
 FRICTION_DAMPING_STEPS = 2.0
 """The friction rows' velocity feedback b [1/s] in units of 1/timestep: b = 2 / h (module docstring)."""
 CONTACT_SOLIMP = (0.995, 0.9999, 0.0001, 0.5, 2.0)
@@ -262,8 +265,9 @@ def _ball_geom(spec: mujoco.MjSpec, name: str):
 
 
 def contact_solref(timestep: float) -> list:
-    """The ball contacts' (timeconst [s], damping ratio) at this timestep [s]."""
-    return [max(0.004, CONTACT_TIMECONST_STEPS * float(timestep)), 1.0]
+    """The ball contacts' (timeconst [s], damping ratio) at this timestep [s]: timeconst
+    :data:`CONTACT_TIMECONST_STEPS` steps."""
+    return [CONTACT_TIMECONST_STEPS * float(timestep), 1.0]
 
 
 def friction_solref(timestep: float) -> list:

@@ -51,9 +51,11 @@ circle of radius R at speed v the slide is radial under ``a_c = v^2 / R``, as in
 linear loss of squeeze the slide lasts ``tau = m a / (2 mu k)`` (k = kp open_speed / 2, a = |D|),
 covers ``a tau^2 / 6`` and ends ``a tau / 2`` faster than the hand. What the prediction leaves out:
 the finger's inertia and servo damping (the pads are taken to hold still until N = 0), the
-contact's compliance (MuJoCo's pads keep touching the ball for 0.7-2.7 ms after t_0, with about
-1 N, docs/gripper.md), the torsional friction, and the time step of the simulation (but for the
-creep, which scales with it).
+contact's compliance (at a 1 ms step, with a 4 ms contact, MuJoCo's pads keep touching the ball
+for 0.7-2.7 ms after t_0 with about 1 N; at 0.0625 ms the loss is within 0.4 ms of t_0 and the
+landing within 5 mm on the study arms: the prediction is the stiff-contact limit, docs/gripper.md),
+the torsional friction, and the time step of the simulation (but for the creep, which scales with
+it).
 
 The release mechanism
 ---------------------
