@@ -424,3 +424,17 @@ def test_at_the_stiff_contact_limit_the_predicted_release_lands_within_5_mm_of_m
     assert np.linalg.norm(run.landing_from_state - run.landing) < 1e-6  # the last loss is what flies
     assert abs(run.release.contact_loss_estimate - pred.contact_loss_time) < 5e-4
     assert np.linalg.norm(pred.landing - run.landing) < 5e-3
+
+
+def test_the_recontact_check_agrees_with_mujoco_on_the_6r():
+    """The prediction's re-contact check (the pads follow their ramp through the critically damped
+    servo from rest at the loss) against MuJoCo at 1 ms on the 6R's farthest throw, mu 1: opening at
+    0.15 m/s the ball clears the pads and MuJoCo's is not touched again; opening at 0.05 m/s the
+    check says the trailing pad may reach it, and MuJoCo's pad does (17 of the 18 cases of
+    docs/gripper.md agree)."""
+    from simthrow.experiments.gripper_arms import prediction_rows
+
+    fast, slow = sorted(prediction_rows(arms=("6r",), open_speeds=(0.05, 0.15), frictions=(1.0,)),
+                        key=lambda r: -r["open_speed"])
+    assert fast["clears_pred"] and fast["recontacts"] == 0
+    assert not slow["clears_pred"] and slow["recontacts"] >= 1

@@ -288,8 +288,9 @@ class FingerReleasePrediction:
     it never does before the loss); slide (3,) [m]: its displacement from the tool point at the loss;
     exit: "loosened" (the squeeze reached zero) or "pad edge"; landing (2,) [m] and flight_time [s];
     clears: whether the free ball leaves the pads without touching one again (a turning hand swings
-    the trailing pad into the ball's straight path; the pads opening at half the gap speed from the
-    loss must stay ahead of it until the ball is past their edges), and recontact_time [s] if not;
+    the trailing pad into the ball's straight path; the pads, following their opening ramp through
+    the servo from the loss, must stay ahead of it until the ball is past their edges), and
+    recontact_time [s] if not;
     hold_slip [m]: how far the held ball crept from the tool point before the command (the
     simulation's creep, module docstring; MuJoCo's counterpart is the release's ``slip``)."""
 
@@ -438,7 +439,8 @@ def _recontact(model, chain, trajectory, gripper: GripperSpec, frame_in_holder, 
     """The first time [s] the free ball (from x, v at t_loss) touches a pad again, or None when it
     passes the pads first. Each pad face is taken at ``gap0`` [m] beyond the ball's surface at the
     loss (0 when the squeeze ran out; None: the ball left over the edge, nothing to check) and moves
-    out at half the gap speed, behind that ramp by the servo's following error, up to the stroke."""
+    out as the finger, at rest at the loss, follows its ramp (half the gap speed) through the
+    critically damped servo, up to the stroke."""
     if gap0 is None:
         return None
     ts = t_loss + np.arange(0.0, horizon, dt)
@@ -446,17 +448,20 @@ def _recontact(model, chain, trajectory, gripper: GripperSpec, frame_in_holder, 
     tau = ts - t_loss
     rel = _free_ball_in_hand(mo.rotation, mo.position, x, v, tau, gravity)  # in the gripper frame
     r = _ball_radius_of(model)
-    # each pad face, behind the ramp by the servo's steady following error (kv / kp) * rate
+    # each pad face: the finger, at rest at the loss, follows its target ramp through the critically
+    # damped servo (natural frequency w0): (v/2) [tau - 2/w0 + (tau + 2/w0) exp(-w0 tau)], which
+    # lags the ramp by the steady following error (kv / kp)(v/2) = (v/2) 2/w0
     rate = 0.5 * gripper.open_speed
-    face = r + gap0 + np.clip(rate * tau - gripper.damping / gripper.servo_stiffness * rate, 0.0,
-                              0.5 * gripper.stroke - r)
+    w0 = math.sqrt(gripper.servo_stiffness / gripper.finger_mass)
+    follow = rate * (tau - 2.0 / w0 + (tau + 2.0 / w0) * np.exp(-w0 * tau))
+    face = r + gap0 + np.clip(follow, 0.0, 0.5 * gripper.stroke - r)
     half = np.array([0.5 * gripper.pad_thickness, 0.5 * gripper.pad_width, 0.5 * gripper.pad_length])
     for sign in (-1.0, 1.0):
         centre = np.zeros((ts.size, 3))
         centre[:, 0] = sign * (face + half[0])
         dist = np.linalg.norm(np.maximum(np.abs(rel - centre) - half, 0.0), axis=1)
-        # the sphere overlaps the pad box by more than 1 um, once the face has started to move
-        hit = np.flatnonzero((dist < r - 1e-6) & (rate * tau > gripper.damping / gripper.servo_stiffness * rate))
+        # the sphere overlaps the pad box by more than 1 um
+        hit = np.flatnonzero(dist < r - 1e-6)
         first = float(ts[hit[0]]) if hit.size else None
         if first is not None:
             return first
