@@ -447,6 +447,49 @@ def step_table(rows) -> str:
     return "\n".join(out)
 
 
+COMMAND_SHIFTS = tuple(float(k) * 2.5e-5 for k in range(9))
+"""[s] The open command's shifts from the planned release in :func:`command_scan`: 0 to 0.2 ms."""
+
+
+def command_scan(arm_name: str, timestep: float, shifts=COMMAND_SHIFTS, gripper: GripperSpec | None = None) -> list:
+    """The finger release of one study arm's farthest throw for open commands shifted by ``shifts``
+    [s] from the planned release, against its prediction: how smoothly MuJoCo's landing follows the
+    command (dicts in ms and mm, docs/gripper.md)."""
+    from simthrow.model.gripper import gripper as catalogue
+    from simthrow.pipeline.throw import plan
+    from simthrow.simulate.grasp import predict_finger_release
+
+    g = gripper if gripper is not None else catalogue("robotiq-2f85", grip_force=20.0)
+    arm = Arm.builtin(arm_name)
+    traj = plan(arm).trajectory
+    t_r = float(traj.release_time)
+    fs = finger_scene(arm, g, timestep=timestep, trajectory=traj)
+    s = fs.scene
+    rows = []
+    for shift in shifts:
+        t_c = t_r + float(shift)
+        run = loop(s, traj, finger_mechanism(fs), t_c)
+        pred = predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_c)
+        rows.append({"arm": arm_name, "timestep_ms": timestep * 1e3, "shift_ms": float(shift) * 1e3,
+                     "landing_mm": [float(x) * 1e3 for x in run.landing],
+                     "landing_pred_mm": [float(x) * 1e3 for x in pred.landing],
+                     **_release_numbers(run, pred, t_c)})
+    return rows
+
+
+def scan_table(rows) -> str:
+    """:func:`command_scan` rows as a markdown table."""
+    out = ["| arm | step [ms] | command shift [ms] | landing, MuJoCo [mm] | landing, predicted [mm] | "
+           "loss after command, MuJoCo / pred. [ms] | caught again | prediction error [mm] |",
+           "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        m, p = r["landing_mm"], r["landing_pred_mm"]
+        out.append(f"| {r['arm']} | {r['timestep_ms']:g} | {r['shift_ms']:.3f} | ({m[0]:.1f}, {m[1]:.1f}) | "
+                   f"({p[0]:.1f}, {p[1]:.1f}) | {r['delay_ms']:.2f} / {r['delay_pred_ms']:.2f} | "
+                   f"{r['recontacts']} | {r['pred_error_mm']:.1f} |")
+    return "\n".join(out)
+
+
 def arm_table(rows) -> str:
     """:func:`arm_rows` as a markdown table."""
     out = ["| arm | step [ms] | weld miss [mm] | delay, MuJoCo / pred. [ms] | landing shift [mm] | "
@@ -488,5 +531,7 @@ def report() -> str:
               "", "## The prediction on the study arms (Robotiq 2F-85 at 20 N, RK4 1 ms)", "",
               prediction_table(prediction_rows()),
               "", "## The finger release against the timestep (Robotiq 2F-85 at 20 N, 0.15 m/s)", "",
-              step_table(step_rows())]
+              step_table(step_rows()),
+              "", "## The finger release against the command time", "",
+              scan_table(command_scan("6r", 1e-3) + command_scan("rrr", 6.25e-5) + command_scan("6r", 6.25e-5))]
     return "\n".join(parts)
