@@ -236,3 +236,17 @@ def test_predicted_slide_matches_the_closed_form_of_a_linearly_loosening_grip_at
     assert p.slip_start_time == pytest.approx(p.contact_loss_time - tau, abs=2e-5)
     np.testing.assert_allclose(p.slide, [0.0, 0.0, -G * tau ** 2 / 6], atol=1e-3 * G * tau ** 2 / 6)
     np.testing.assert_allclose(p.velocity_difference, [0.0, 0.0, -G * tau / 2], atol=1e-3 * G * tau / 2)
+
+
+def test_the_command_scan_predicts_each_shifted_command_by_itself():
+    """gripper_arms.command_scan moves the open command: each row's prediction is for that command,
+    so its contact loss comes the pads' loosening time 2 F / (kp v) after it (13.33 ms) whatever the
+    shift, and MuJoCo's loss follows the command too (within 2 ms of the prediction)."""
+    from simthrow.experiments.gripper_arms import command_scan
+
+    rows = command_scan("rr", 1e-3, shifts=(0.0, 1e-3))
+    loosen = gripper("robotiq-2f85", grip_force=20.0).loosening_time() * 1e3
+    for r in rows:
+        assert r["delay_pred_ms"] == pytest.approx(loosen, abs=1e-6)
+        assert abs(r["delay_ms"] - r["delay_pred_ms"]) <= 2.0
+    assert rows[0]["landing_pred_mm"] != rows[1]["landing_pred_mm"]

@@ -32,8 +32,8 @@ from simthrow.model.kinematics import SerialChain
 from simthrow.model.motors import chain_motors
 from simthrow.model.scene import BallScene, ThrowScene, build_scene
 from simthrow.simulate.dynamics import InverseDynamics
-from simthrow.simulate.grasp import FingerRelease, ReleaseState, WeldRelease
-from simthrow.simulate.rollout import FREE_FLIGHT_TOL, RECONTACT_DISTANCE
+from simthrow.simulate.grasp import FingerRelease, ReleaseState, WeldRelease, predict_finger_release
+from simthrow.simulate.rollout import RecatchWatch
 
 GAINS = (60.0, 1.0)
 """Feedback natural frequency [rad/s] and damping ratio (the rollout's defaults)."""
@@ -125,10 +125,9 @@ def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settl
     (:mod:`simthrow.simulate.grasp`) gets its open command at ``command_time`` [s], at the start of
     the step that holds it (the fingers' ramp starts at the instant itself; the weld is released at
     that step's start, so give it a step boundary); the ball flies until its centre crosses z = 0.
-    After the first contact loss the loop watches for the gripper catching the ball again, as the
-    rollout does (:data:`simthrow.simulate.rollout.RECONTACT_DISTANCE`): a contact force back at a
-    step boundary, or a velocity change over a step other than g h; the release that flies is then
-    the last loss. The feedforward stops carrying the ball at the first."""
+    After the first contact loss the loop watches for the gripper catching the ball again with the
+    rollout's :class:`simthrow.simulate.rollout.RecatchWatch`; the release that flies is then the
+    last loss. The feedforward stops carrying the ball at the first."""
     model = scene.model
     chain = scene.chain
     motors = scene.motors if scene.motors is not None else chain_motors(model, chain)
@@ -161,10 +160,8 @@ def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settl
     start = None
     z_prev = None
     first_loss = float("nan")
-    recontacts: list = []
-    watching, touching = True, False
+    watch = RecatchWatch(model.opt.gravity, h)
     v_prev = data.qvel[bv:bv + 3].copy()
-    gravity = np.asarray(model.opt.gravity, dtype=float)
     for k in range(k_max):
         t = float(times[k])
         if k == k_cmd:
@@ -174,18 +171,11 @@ def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settl
             first_loss = t
             z_prev = float(release.ball_position[2])
         elif release is not None:
-            if watching:
+            if watch.watching:
                 lost = mechanism.contact_lost(model, data)
-                dv = data.qvel[bv:bv + 3] - v_prev - gravity * h
-                if (float(np.max(np.abs(dv))) > FREE_FLIGHT_TOL or not lost) and not touching:
-                    touching = True  # the gripper caught the ball again
-                    recontacts.append(t)
-                if lost and touching:  # and let go of it again: this is the release that flies
-                    touching = False
+                gap = float(np.linalg.norm(data.xpos[ball.body_id] - data.site_xpos[chain.site_id]))
+                if watch.update(lost, data.qvel[bv:bv + 3], v_prev, gap, t):
                     release = mechanism.state_at_loss(model, data, t)
-                elif lost and np.linalg.norm(data.xpos[ball.body_id] - data.site_xpos[chain.site_id]) > \
-                        RECONTACT_DISTANCE:
-                    watching = False
             z = float(data.xpos[ball.body_id][2])
             if z_prev is not None and z_prev > 0.0 >= z and start is not None:
                 p0, v0 = start
@@ -209,7 +199,7 @@ def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settl
         raise RuntimeError("the ball was not released or did not land")
     land = VACUUM.landing(release.ball_position, release.ball_velocity)
     return ArmRun(release=release, landing=np.asarray(landing), landing_from_state=np.asarray(land.point),
-                  first_contact_loss=first_loss, recontacts=tuple(recontacts))
+                  first_contact_loss=first_loss, recontacts=tuple(watch.recontacts))
 
 
 def weld_mechanism(scene: ThrowScene) -> WeldRelease:
@@ -256,7 +246,7 @@ def bench_delay(gripper: GripperSpec) -> float:
 
 def arm_study(arm: Arm, gripper: GripperSpec, trajectory, planned_landing) -> ArmStudy:
     """Run the comparison of :class:`ArmStudy` for a planned ``trajectory``."""
-    from simthrow.simulate.grasp import grasp_check, hand_motion, predict_finger_release
+    from simthrow.simulate.grasp import grasp_check, hand_motion
 
     t_r = float(trajectory.release_time)
     ws = weld_scene(arm)
@@ -301,7 +291,7 @@ def arm_rows(arms=("rr", "rrr", "6r"), gripper: GripperSpec | None = None, times
     numbers in mm, ms, mm/s and rad/s (docs/gripper.md)."""
     from simthrow.model.gripper import gripper as catalogue
     from simthrow.pipeline.throw import plan
-    from simthrow.simulate.grasp import grasp_check, hand_motion, predict_finger_release
+    from simthrow.simulate.grasp import grasp_check, hand_motion
 
     g = gripper if gripper is not None else catalogue("robotiq-2f85", grip_force=20.0)
     rows = []
@@ -358,7 +348,6 @@ def prediction_rows(arms=("rr", "rrr", "6r"), open_speeds=(0.05, 0.1, 0.15), fri
     numbers in mm, ms and mm/s (docs/gripper.md)."""
     from simthrow.model.gripper import gripper as catalogue
     from simthrow.pipeline.throw import plan
-    from simthrow.simulate.grasp import predict_finger_release
 
     rows = []
     for name in arms:
@@ -368,12 +357,17 @@ def prediction_rows(arms=("rr", "rrr", "6r"), open_speeds=(0.05, 0.1, 0.15), fri
         for speed in open_speeds:
             for mu in frictions:
                 g = catalogue("robotiq-2f85", grip_force=grip_force, open_speed=speed, friction=mu)
-                fs = finger_scene(arm, g, timestep=timestep, trajectory=traj)
-                s = fs.scene
-                pred = predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_r)
-                raw = loop(s, traj, finger_mechanism(fs), t_r)
+                raw, pred = _finger_throw(finger_scene(arm, g, timestep=timestep, trajectory=traj), traj, t_r)
                 rows.append({"arm": name, "open_speed": speed, "friction": mu, **_release_numbers(raw, pred, t_r)})
     return rows
+
+
+def _finger_throw(fs: FingerScene, trajectory, command_time: float) -> tuple:
+    """(MuJoCo's throw in :func:`loop`, its predicted release) of ``trajectory`` in ``fs``, the fingers
+    commanded at ``command_time`` [s]."""
+    s = fs.scene
+    return (loop(s, trajectory, finger_mechanism(fs), command_time),
+            predict_finger_release(s.model, s.chain, trajectory, fs.gripper, fs.frame, s.ball.mass, command_time))
 
 
 def _release_numbers(run: ArmRun, pred, t_r: float) -> dict:
@@ -415,7 +409,6 @@ def step_rows(arms=("rr", "rrr", "6r"), steps=STEPS, gripper: GripperSpec | None
     and the prediction's error (dicts of numbers in ms and mm, docs/gripper.md)."""
     from simthrow.model.gripper import gripper as catalogue
     from simthrow.pipeline.throw import plan
-    from simthrow.simulate.grasp import predict_finger_release
 
     g = gripper if gripper is not None else catalogue("robotiq-2f85", grip_force=20.0)
     rows = []
@@ -425,10 +418,7 @@ def step_rows(arms=("rr", "rrr", "6r"), steps=STEPS, gripper: GripperSpec | None
         t_r = float(traj.release_time)
         runs = []
         for h in steps:
-            fs = finger_scene(arm, g, timestep=h, trajectory=traj)
-            s = fs.scene
-            runs.append((h, loop(s, traj, finger_mechanism(fs), t_r),
-                         predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_r)))
+            runs.append((h, *_finger_throw(finger_scene(arm, g, timestep=h, trajectory=traj), traj, t_r)))
         ref = runs[-1][1].landing
         for h, run, pred in runs:
             rows.append({"arm": name, "timestep_ms": h * 1e3,
@@ -457,19 +447,16 @@ def command_scan(arm_name: str, timestep: float, shifts=COMMAND_SHIFTS, gripper:
     command (dicts in ms and mm, docs/gripper.md)."""
     from simthrow.model.gripper import gripper as catalogue
     from simthrow.pipeline.throw import plan
-    from simthrow.simulate.grasp import predict_finger_release
 
     g = gripper if gripper is not None else catalogue("robotiq-2f85", grip_force=20.0)
     arm = Arm.builtin(arm_name)
     traj = plan(arm).trajectory
     t_r = float(traj.release_time)
     fs = finger_scene(arm, g, timestep=timestep, trajectory=traj)
-    s = fs.scene
     rows = []
     for shift in shifts:
         t_c = t_r + float(shift)
-        run = loop(s, traj, finger_mechanism(fs), t_c)
-        pred = predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_c)
+        run, pred = _finger_throw(fs, traj, t_c)
         rows.append({"arm": arm_name, "timestep_ms": timestep * 1e3, "shift_ms": float(shift) * 1e3,
                      "landing_mm": [float(x) * 1e3 for x in run.landing],
                      "landing_pred_mm": [float(x) * 1e3 for x in pred.landing],

@@ -92,7 +92,7 @@ CONTACT_TIMECONST_STEPS = 4
 """The ball contacts' solref time constant in timesteps: 4 ms at the validation's 1 ms step, and
 proportionally stiffer at smaller steps, so that the finger release converges with the step to the
 rigid-pad release that :func:`simthrow.simulate.grasp.predict_finger_release` models (with a 4 ms
-floor it did not: docs/gripper.md, "MuJoCo's own step dependence")."""
+floor it did not: docs/gripper.md, "Against the timestep")."""
 FRICTION_DAMPING_STEPS = 2.0
 """The friction rows' velocity feedback b [1/s] in units of 1/timestep: b = 2 / h (module docstring)."""
 CONTACT_SOLIMP = (0.995, 0.9999, 0.0001, 0.5, 2.0)

@@ -91,7 +91,7 @@ import numpy as np
 from simthrow.errors import InputError, ModelError
 from simthrow.flight.base import FlightModel
 from simthrow.flight.vacuum import VACUUM
-from simthrow.model.gripper import FRICTION_DAMPING_STEPS, CupNames, FingerNames, GripperSpec
+from simthrow.model.gripper import CupNames, FingerNames, GripperSpec, friction_solref
 from simthrow.model.kinematics import SerialChain
 
 # --- the hand's motion ------------------------------------------------------------------------------
@@ -335,8 +335,7 @@ def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory
     timestep; ``math.inf``: no creep, a gripper whose friction holds without drifting)."""
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"prediction step must be positive, got {dt}")
-    b = (FRICTION_DAMPING_STEPS / float(model.opt.timestep) if creep_damping is None
-         else float(creep_damping))
+    b = -friction_solref(model.opt.timestep)[1] if creep_damping is None else float(creep_damping)
     if not b > 0:
         raise InputError(f"creep damping must be positive, got {creep_damping}")
     m = float(ball_mass)
@@ -349,9 +348,7 @@ def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory
     mo = hand_motion(model, chain, trajectory, ts, frame_in_holder)
     # The creep while the ball sticks: s' = -P Jdot qd / b in the face plane (module docstring).
     s_hold = creep(model, chain, trajectory, frame_in_holder, hold_from, t_c, b)
-    creep_v = _creep_velocity(mo, b)
-    s_stick = s_hold + np.concatenate([np.zeros((1, 3)),
-                                       np.cumsum(0.5 * np.diff(ts)[:, None] * (creep_v[1:] + creep_v[:-1]), axis=0)])
+    s_stick = s_hold + _cumulative_trapezoid(ts, _creep_velocity(mo, b))
     # Stick: the first sample where the friction can no longer hold the ball where it is.
     f_frame = mo.in_frame(mo.specific_force(gravity))
     w_f = np.einsum("nji,nj->ni", mo.rotation, mo.omega)
@@ -372,10 +369,8 @@ def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory
         plane = np.array([0.0, 1.0, 1.0])
         for k in range(k0, n - 1):
             h = ts[k + 1] - ts[k]
-            rot = mo.rotation[k]
-            w = rot.T @ mo.omega[k]
-            al = rot.T @ mo.alpha[k]
-            d = f_frame[k] + np.cross(al, s) + np.cross(w, np.cross(w, s)) + 2.0 * np.cross(w, sd)
+            w = w_f[k]
+            d = f_frame[k] + np.cross(al_f[k], s) + np.cross(w, np.cross(w, s)) + 2.0 * np.cross(w, sd)
             d *= plane
             fr = capacity[k] / m
             speed = float(np.linalg.norm(sd))
@@ -417,6 +412,12 @@ def _creep_velocity(motion: HandMotion, b: float) -> np.ndarray:
     return v
 
 
+def _cumulative_trapezoid(ts, v) -> np.ndarray:
+    """(N, 3) The trapezoidal integral of v (N, 3) over the samples ts (N,) [s] up to each sample."""
+    steps = 0.5 * np.diff(ts)[:, None] * (v[1:] + v[:-1])
+    return np.concatenate([np.zeros((1, 3)), np.cumsum(steps, axis=0)])
+
+
 CREEP_STEP = 1e-3
 """[s] Sample spacing of the creep integral over the hold (the creep velocity follows the plan's
 velocities, smooth on that scale)."""
@@ -430,8 +431,7 @@ def creep(model: mujoco.MjModel, chain: SerialChain, trajectory, frame_in_holder
     if not t_to > t_from or math.isinf(b):
         return np.zeros(3)
     ts = np.linspace(t_from, t_to, max(2, int(math.ceil((t_to - t_from) / CREEP_STEP)) + 1))
-    v = _creep_velocity(hand_motion(model, chain, trajectory, ts, frame_in_holder), b)
-    return 0.5 * (np.diff(ts)[:, None] * (v[1:] + v[:-1])).sum(axis=0)
+    return _cumulative_trapezoid(ts, _creep_velocity(hand_motion(model, chain, trajectory, ts, frame_in_holder), b))[-1]
 
 
 def _recontact(model, chain, trajectory, gripper: GripperSpec, frame_in_holder, t_loss: float, x, v, gravity,

@@ -97,7 +97,7 @@ if TYPE_CHECKING:  # the export stage imports this module at run time
     from simthrow.export.stream import SampledTrajectory
 
 _RESIDUAL_TOL = 1e-9  # [m, rad] weld residual allowed at the start (the ball is placed in the grip)
-FREE_FLIGHT_TOL = 1e-9  # [m/s] a free ball's velocity change over a step may differ from g h by this much
+_FREE_FLIGHT_TOL = 1e-9  # [m/s] a free ball's velocity change over a step may differ from g h by this much
 
 
 @dataclass(frozen=True)
@@ -249,6 +249,38 @@ it again (a cup the ball is pressed back into, a pad swinging into its path) unt
 this far from the tool point; the release that flies is the last loss before that."""
 
 
+class RecatchWatch:
+    """After a release mechanism first loses the ball: whether the gripper catches it again, and
+    when the ball is out of its reach (:data:`RECONTACT_DISTANCE`). ``recontacts``: the instants it
+    caught the ball [s]; ``touching``: whether it holds it now; ``watching``: still in reach."""
+
+    def __init__(self, gravity, h: float, free_flight: bool = True):
+        self.gravity_step = np.asarray(gravity, dtype=float) * float(h)
+        self.free_flight = free_flight
+        self.watching = True
+        self.touching = False
+        self.recontacts: list[float] = []
+
+    def update(self, lost: bool, v_now, v_prev, gap: float, t: float) -> bool:
+        """One step boundary at t [s]: ``lost``, whether the mechanism's contacts are off; the ball's
+        velocity (3,) [m/s] now and a step before; ``gap`` [m], the ball centre's distance from the tool
+        point. True when the gripper has just let go of the ball again: that release flies."""
+        # In vacuum (free_flight) a free ball's velocity changes by exactly g h over a step (RK4
+        # integrates a constant acceleration exactly): anything else is a touch within the step, which
+        # the contact forces at the step ends may not show.
+        dv = v_now - v_prev - self.gravity_step
+        hit = self.free_flight and float(np.max(np.abs(dv))) > _FREE_FLIGHT_TOL
+        if (hit or not lost) and not self.touching:  # the gripper caught the ball again
+            self.touching = True
+            self.recontacts.append(float(t))
+        if lost and self.touching:  # and let go of it again: this is the release that flies
+            self.touching = False
+            return True
+        if lost and gap > RECONTACT_DISTANCE:
+            self.watching = False  # out of the gripper's reach for good
+        return False
+
+
 FEEDFORWARDS = ("midpoint", "start")
 """Where the feedforward is evaluated: "midpoint" (the default; reference state in the middle of the
 step, step-average acceleration) or "start" (reference state and acceleration at the step start, the
@@ -389,9 +421,7 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory | SampledTrajectory, *, scene
     release_state: Any = None
     k_loss = k_free
     first_loss = math.nan
-    touching = False
-    watching = True
-    recontacts: list[float] = []
+    watch = RecatchWatch(gravity, h, free_flight=not in_air)
     z_prev: Any = None
     flight_start: Any = None  # (trajectory time, ball centre position, velocity) at the start of the free step
     q_rel = np.asarray(trajectory.q_release, dtype=float)
@@ -442,24 +472,13 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory | SampledTrajectory, *, scene
                     let_go(times[k])
                     k_loss = k
                     first_loss = float(times[k])
-                elif t_release is not None and watching:
+                elif t_release is not None and watch.watching:
                     lost = mechanism.contact_lost(model, data)  # (with the kinematics of this state)
-                    # In vacuum a free ball's velocity changes by exactly g h over a step (RK4 integrates a
-                    # constant acceleration exactly): anything else is a touch within the step, which the
-                    # contact forces at the step ends may not show.
-                    dv = qvel_log[k, bv:bv + 3] - qvel_log[k - 1, bv:bv + 3] - gravity * h
-                    hit = not in_air and float(np.max(np.abs(dv))) > FREE_FLIGHT_TOL
-                    if (hit or not lost) and not touching:  # the gripper caught the ball again
-                        touching = True
-                        recontacts.append(float(times[k]))
                     gap = float(np.linalg.norm(data.xpos[ball.body_id] - data.site_xpos[chain.site_id]))
-                    if lost and touching:  # and let go of it again: this is the release that flies
-                        touching = False
+                    if watch.update(lost, qvel_log[k, bv:bv + 3], qvel_log[k - 1, bv:bv + 3], gap, times[k]):
                         release_state = mechanism.state_at_loss(model, data, float(times[k]))
                         let_go(times[k])
                         k_loss = k
-                    elif lost and gap > RECONTACT_DISTANCE:
-                        watching = False  # out of the gripper's reach for good
                 if t_release is not None:
                     flight_start = (times[k],) + _ball_centre_state(ball, qpos_log[k, bq:bq + 7],
                                                                     qvel_log[k, bv:bv + 6])
@@ -522,8 +541,8 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory | SampledTrajectory, *, scene
                               "the ball never left the gripper" if mechanism is not None and k_free < k_max else
                               "the release falls after the end of the rollout")
     if mechanism is not None:
-        if touching:
-            raise SimulationError(f"the gripper caught the ball again at t = {recontacts[-1]:.4f} s and still "
+        if watch.touching:
+            raise SimulationError(f"the gripper caught the ball again at t = {watch.recontacts[-1]:.4f} s and still "
                                   "held it at the end of the rollout")
         k_free = k_loss
     last = k + 1
@@ -551,7 +570,7 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory | SampledTrajectory, *, scene
         release_ball_qpos=joint_release[2], release_ball_qvel=joint_release[3],
         contacts=contacts.events() + ball_strikes(model, ball, qpos_log[:last], times[:last], k_free),
         release_state=release_state, first_contact_loss=None if mechanism is None else first_loss,
-        recontacts=tuple(recontacts))
+        recontacts=tuple(watch.recontacts))
     if reason is not None:
         raise NoLandingError(reason, rollout)
     return rollout
