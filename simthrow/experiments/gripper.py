@@ -156,10 +156,9 @@ def run_rig(gripper: GripperSpec | None, omega: float, command_time: float, *, t
                 landing = p0[:2] + v0[:2] * tau
                 break
             z_prev = z
-        mech.control(data, t)
         if release is not None:
             start = (data.qpos[qb:qb + 3].copy(), data.qvel[vb:vb + 3].copy())
-        mujoco.mj_step(model, data)
+        mech.advance(model, data, t)
         if data.warning.number.any():
             raise RuntimeError(f"MuJoCo warning at t = {t:.4f} s")
         k += 1
@@ -192,8 +191,7 @@ def hold_slip(gripper: GripperSpec, omega: float, duration: float = 1.0, timeste
     mujoco.mj_forward(model, data)
     mech.prepare(model, data)
     for k in range(int(round(duration / timestep))):
-        mech.control(data, k * timestep)
-        mujoco.mj_step(model, data)
+        mech.advance(model, data, k * timestep)
         if mech.slip > 0.05:  # gone
             break
     mech.control(data, duration)

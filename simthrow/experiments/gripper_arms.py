@@ -185,14 +185,13 @@ def loop(scene: ThrowScene, trajectory, mechanism, command_time: float, *, settl
             z_prev = z
         if landing is not None and t >= trajectory.duration:
             break
-        mechanism.control(data, t)
         tau_ff, mass = inv(q_ff[k], qd_ff[k], qdd_ff[k], held=release is None)
         tau_ff = tau_ff + mass @ (kp * (q_ref[k] - data.qpos[qa]) + kd * (qd_ref[k] - data.qvel[va]))
         data.ctrl[motors.ids] = tau_ff / motors.gain
         if release is not None:
             start = (data.xpos[ball.body_id].copy(), data.qvel[bv:bv + 3].copy())
         v_prev = data.qvel[bv:bv + 3].copy()
-        mujoco.mj_step(model, data)
+        mechanism.advance(model, data, t)
         if data.warning.number.any():
             raise RuntimeError(f"MuJoCo warning at t = {t:.4f} s")
     if release is None or landing is None:

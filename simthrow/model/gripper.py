@@ -96,11 +96,24 @@ floor it did not: docs/gripper.md, "Against the timestep")."""
 FRICTION_DAMPING_STEPS = 2.0
 """The friction rows' velocity feedback b [1/s] in units of 1/timestep: b = 2 / h (module docstring)."""
 CONTACT_SOLIMP = (0.995, 0.9999, 0.0001, 0.5, 2.0)
-"""Contact impedance. Measured on the rig at a 1 ms step (docs/gripper.md): a stiffer impedance at
-small penetration (dmin 0.9995-0.9999) lets the pad go sooner after the quasi-static instant (0.5
-instead of 1.4-2 ms) but makes the friction grip chatter: a ball at rest held with 1.05 and 1.25
-times the needed squeeze then slips 8-9 and 1-4 mm in 0.5 s, against none with 0.995. The pad sinks
-about 20 um under 20 N and the ball hangs on to the opening pad at about 0.2 N for 1-2 ms."""
+"""The cup's contact impedance. Measured on the rig at a 1 ms step (docs/gripper.md): a stiffer
+impedance at small penetration (dmin 0.9995-0.9999) lets the pad go sooner after the quasi-static
+instant (0.5 instead of 1.4-2 ms) but makes the friction grip chatter: a ball at rest held with 1.05
+and 1.25 times the needed squeeze then slips 8-9 and 1-4 mm in 0.5 s, against none with 0.995."""
+FINGER_SOLIMP = (0.0, 0.9999, 1e-6, 0.5, 2.0)
+"""The finger pads' contact impedance: none at the first touch, rising to 0.9999 over 1 um of
+penetration. With an impedance of 0.995 from the first touch (the cup's), a pad that lets go of a
+sliding ball touches it again and again within a millisecond (1-19 times), each touch an impulse of
+up to 16 N, and MuJoCo's landing jumped by up to 21 mm for a 0.025 ms change of the open command on
+the 6R. Starting from zero, the contact force rises and falls with the penetration instead, and the
+landing follows the command smoothly (docs/gripper.md, "The pad contact")."""
+RELEASE_SUBSTEPS = 16
+"""Sub-steps per simulation step while the fingers hold the ball: until the ball is
+:data:`simthrow.simulate.grasp.RELEASE_WINDOW` from the tool point, the fingers' contacts are stepped
+at h / 16 (62.5 us at the validation's 1 ms), with the contact parameters of that step
+(:func:`contact_solref`, :func:`friction_solref`); the arm's controls stay those of the step. At
+1 ms throughout, the finger landing was 13-71 mm from its value at 0.0625 ms on the study arms, and
+the held ball crept 16 times as far (docs/gripper.md, "The pad contact")."""
 PAD_RGBA = (0.2, 0.2, 0.25, 1.0)
 CUP_RGBA = (0.8, 0.7, 0.2, 1.0)
 
@@ -322,7 +335,7 @@ def add_fingers(spec: mujoco.MjSpec, holder_body_name: str, site_pos_in_holder, 
         pair.friction = [mu, mu, mu * PATCH_RADIUS, 0.0, 0.0]
         pair.solref = contact_solref(h)
         pair.solreffriction = friction_solref(h)
-        pair.solimp = list(CONTACT_SOLIMP)
+        pair.solimp = list(FINGER_SOLIMP)
         joints.append(joint.name)
         acts.append(act.name)
         pads.append(pad.name)

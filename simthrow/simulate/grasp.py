@@ -91,7 +91,8 @@ import numpy as np
 from simthrow.errors import InputError, ModelError
 from simthrow.flight.base import FlightModel
 from simthrow.flight.vacuum import VACUUM
-from simthrow.model.gripper import CupNames, FingerNames, GripperSpec, friction_solref
+from simthrow.model.gripper import (RELEASE_SUBSTEPS, CupNames, FingerNames, GripperSpec, contact_solref,
+                                    friction_solref)
 from simthrow.model.kinematics import SerialChain
 
 # --- the hand's motion ------------------------------------------------------------------------------
@@ -325,17 +326,22 @@ class FingerReleasePrediction:
 def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory, gripper: GripperSpec,
                            frame_in_holder, ball_mass: float, command_time: float, *,
                            flight: FlightModel = VACUUM, dt: float = 1e-5, hold_from: float = 0.0,
-                           creep_damping: float | None = None) -> FingerReleasePrediction:
+                           creep_damping: float | None = None,
+                           substeps: int = RELEASE_SUBSTEPS) -> FingerReleasePrediction:
     """Predict when, where and how fast the ball leaves the fingers after an open command at
     ``command_time`` [s] (module docstring), integrating the slide with step ``dt`` [s].
 
     hold_from [s]: when the pads took the ball's load (the creep runs from then on);
     creep_damping [1/s]: the friction rows' velocity feedback b of the simulation whose release is
-    predicted (None: that of :func:`simthrow.model.gripper.friction_solref` at the model's
-    timestep; ``math.inf``: no creep, a gripper whose friction holds without drifting)."""
+    predicted (None: that of :func:`simthrow.model.gripper.friction_solref` at the fingers' sub-step,
+    the model's timestep / ``substeps`` (:meth:`FingerRelease.advance`); ``math.inf``: no creep, a
+    gripper whose friction holds without drifting)."""
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"prediction step must be positive, got {dt}")
-    b = -friction_solref(model.opt.timestep)[1] if creep_damping is None else float(creep_damping)
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+        raise InputError(f"sub-steps must be an integer >= 1, got {substeps!r}")
+    b = (-friction_solref(float(model.opt.timestep) / substeps)[1] if creep_damping is None
+         else float(creep_damping))
     if not b > 0:
         raise InputError(f"creep damping must be positive, got {creep_damping}")
     m = float(ball_mass)
@@ -513,6 +519,12 @@ class ReleaseState:
                 "slip": self.slip}
 
 
+RELEASE_WINDOW = 0.1
+"""[m] How far the ball centre may be from the tool point while the fingers hold it or let it go
+(:meth:`FingerRelease.advance`): as far as the rollout watches for the gripper catching it again
+(:data:`simthrow.simulate.rollout.RECONTACT_DISTANCE`)."""
+
+
 def _id(model, objtype, name: str, what: str) -> int:
     i = mujoco.mj_name2id(model, objtype, name)
     if i < 0:
@@ -576,6 +588,11 @@ class _Mechanism:
 
     def command(self, data: mujoco.MjData, t: float) -> None:
         self.command_time = float(t)
+
+    def advance(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> None:
+        """One simulation step from trajectory time t [s]: ``control``, then ``mj_step``."""
+        self.control(data, t)
+        mujoco.mj_step(model, data)
 
     def _state(self, model, data, t: float, estimate: float) -> ReleaseState:
         mujoco.mj_kinematics(model, data)
@@ -671,18 +688,30 @@ class _ContactRelease(_Mechanism):
 
 class FingerRelease(_ContactRelease):
     """The two-finger gripper of :func:`simthrow.model.gripper.add_fingers`: closed with the squeeze
-    until the command, then both targets ramp open at half the gap speed after the latency."""
+    until the command, then both targets ramp open at half the gap speed after the latency.
+
+    While it holds the ball (until the ball is :data:`RELEASE_WINDOW` from the tool point),
+    ``advance`` splits each step into ``substeps`` (by default
+    :data:`simthrow.model.gripper.RELEASE_SUBSTEPS`) with the pad contacts' parameters of the
+    sub-step; the arm's controls are held over the whole step as before."""
 
     name = "fingers"
 
-    def __init__(self, model: mujoco.MjModel, names: FingerNames, gripper: GripperSpec, **kw):
+    def __init__(self, model: mujoco.MjModel, names: FingerNames, gripper: GripperSpec, *,
+                 substeps: int = RELEASE_SUBSTEPS, **kw):
         super().__init__(model, names.pads, names.ball_geom, **kw)
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise InputError(f"release sub-steps must be an integer >= 1, got {substeps!r}")
         self.gripper = gripper
         self.acts = np.array([_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator") for a in names.actuators])
         self.jq = np.array([model.jnt_qposadr[_id(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")] for j in names.joints])
         self.closed = -gripper.squeeze_offset
         self.open = float(model.actuator_ctrlrange[self.acts[0], 1])
         self.h = float(model.opt.timestep)
+        self.substeps = substeps
+        self.pairs = np.array([i for i in range(model.npair)
+                               if {int(model.pair_geom1[i]), int(model.pair_geom2[i])} & self.geoms
+                               and self.ball_geom in (int(model.pair_geom1[i]), int(model.pair_geom2[i]))], dtype=int)
 
     def prepare(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         super().prepare(model, data)
@@ -697,10 +726,38 @@ class FingerRelease(_ContactRelease):
         tau = t - self.command_time - self.gripper.latency
         return min(self.open, self.closed + 0.5 * self.gripper.open_speed * max(tau, 0.0))
 
-    def control(self, data: mujoco.MjData, t: float) -> None:
+    def control(self, data: mujoco.MjData, t: float, dt: float | None = None) -> None:
         super().control(data, t)
-        # held over the step: its middle is the step average of the continuous ramp
-        data.ctrl[self.acts] = 0.5 * (self.target(t) + self.target(t + self.h))
+        # held over the step (of dt, by default the model's): its middle is the step average of the ramp
+        data.ctrl[self.acts] = 0.5 * (self.target(t) + self.target(t + (self.h if dt is None else dt)))
+
+    def gripping(self, data: mujoco.MjData) -> bool:
+        """Whether the fingers hold the ball or are letting it go: the ball centre within
+        :data:`RELEASE_WINDOW` of the tool point (positions of the last kinematics)."""
+        return float(np.linalg.norm(data.xpos[self.ball] - data.site_xpos[self.site])) <= RELEASE_WINDOW
+
+    def advance(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> None:
+        """One step of the model's timestep h from t [s]; while :meth:`gripping`, as ``substeps``
+        sub-steps of h / substeps, each with its own finger control, and the pad contacts' solref
+        of that sub-step (:func:`simthrow.model.gripper.contact_solref`, ``friction_solref``)."""
+        if self.substeps == 1 or not self.gripping(data):
+            super().advance(model, data, t)
+            return
+        h = float(model.opt.timestep)
+        hc = h / self.substeps
+        solref = model.pair_solref[self.pairs].copy()
+        solreffriction = model.pair_solreffriction[self.pairs].copy()
+        try:
+            model.opt.timestep = hc
+            model.pair_solref[self.pairs] = contact_solref(hc)
+            model.pair_solreffriction[self.pairs] = friction_solref(hc)
+            for i in range(self.substeps):
+                self.control(data, t + i * hc, hc)
+                mujoco.mj_step(model, data)
+        finally:
+            model.opt.timestep = h
+            model.pair_solref[self.pairs] = solref
+            model.pair_solreffriction[self.pairs] = solreffriction
 
 
 class CupRelease(_ContactRelease):

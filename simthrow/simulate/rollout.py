@@ -91,6 +91,7 @@ from simthrow.model.scene import INTEGRATORS, BallScene, ThrowScene  # noqa: F40
 from simthrow.simulate.control import StreamServo
 from simthrow.simulate.crossing import hermite_crossing
 from simthrow.simulate.dynamics import InverseDynamics
+from simthrow.simulate.grasp import RELEASE_WINDOW
 from simthrow.trajectory.throw import ThrowTrajectory
 
 if TYPE_CHECKING:  # the export stage imports this module at run time
@@ -243,7 +244,7 @@ def _crossing(z0: float, vz: float, gz: float, h: float) -> float:
     return min(max(min(inside), 0.0), h)
 
 
-RECONTACT_DISTANCE = 0.1
+RECONTACT_DISTANCE = RELEASE_WINDOW
 """[m] After a release mechanism first loses the ball, the rollout watches for the gripper catching
 it again (a cup the ball is pressed back into, a pad swinging into its path) until the ball centre is
 this far from the tool point; the release that flies is the last loss before that."""
@@ -487,9 +488,8 @@ def simulate(arm: Arm, trajectory: ThrowTrajectory | SampledTrajectory, *, scene
                 torque_log[k] = applied
                 if (landing is not None and k >= k_end_traj) or k == k_max:
                     break
-                mechanism.control(data, float(times[k]))
                 data.ctrl[act_ids] = ctrl
-                step(h)
+                mechanism.advance(model, data, float(times[k]))  # its control, and the step
             else:
                 if release_on_state and t_release is None and qd_rel2 > 0:
                     s_now = float(qd_rel @ (data.qpos[qadr] - q_rel)) / qd_rel2  # [s] to the release state
