@@ -19,7 +19,7 @@ from simthrow.experiments.gripper import (
     rig_spec,
     run_rig,
 )
-from simthrow.model.gripper import GRIPPERS, add_cup, cup_holds, gripper
+from simthrow.model.gripper import GRIPPERS, RELEASE_SUBSTEPS, add_cup, cup_holds, gripper
 from simthrow.model.kinematics import SerialChain
 from simthrow.simulate.grasp import CupRelease, creep, grasp_check, hand_motion
 
@@ -121,15 +121,16 @@ def test_on_the_rr_the_prediction_lands_within_5_mm_of_mujoco_across_opening_spe
 @pytest.mark.parametrize("timestep", [1e-3, 2.5e-4])
 def test_the_predicted_creep_is_the_closed_form_on_the_rig_and_mujocos_slip(timestep):
     """A ball held on the rig's circle (radius 1 m, omega 3 rad/s) creeps outward, along the
-    approach axis, at a_c / b = omega^2 R h / 2 (the friction rows leave out Jdot qd); the
-    prediction's creep is that closed form, and it is MuJoCo's slip before the command."""
+    approach axis, at a_c / b = omega^2 R h_c / 2 (the friction rows leave out Jdot qd; h_c, the
+    fingers' sub-step, h / RELEASE_SUBSTEPS); the prediction's creep is that closed form, and it is
+    MuJoCo's slip before the command."""
     omega, radius, t_cmd = 3.0, 1.0, 0.2
     spec = rig_spec(timestep)
     model = spec.compile()
     chain = SerialChain(model, "tool")
-    b = 2.0 / timestep
+    b = 2.0 / (timestep / RELEASE_SUBSTEPS)
     c = creep(model, chain, Spin(omega), RIG_FRAME, RIG_HOLD_FROM, t_cmd, b)
-    closed = omega ** 2 * radius / b * (t_cmd - RIG_HOLD_FROM)  # 0.675 mm at 1 ms
+    closed = omega ** 2 * radius / b * (t_cmd - RIG_HOLD_FROM)  # 0.042 mm at 1 ms
     np.testing.assert_allclose(c, [0.0, 0.0, closed], rtol=1e-9, atol=1e-12)
     run = run_rig(gripper("robotiq-2f85", grip_force=20.0), omega, t_cmd, timestep=timestep)
     assert run.prediction is not None

@@ -159,7 +159,7 @@ def test_replay_with_the_fingers_lands_where_validate_with_the_fingers_lands(tmp
     capsys.readouterr()
     fingers = ["--gripper", "fingers", "--grip-force", SQUEEZE]
     code, rep = _json(["replay", str(path), *fingers, "--json"], capsys)
-    assert code == 1  # the measured release misses the planned landing by 17 mm
+    assert code == 1  # the measured release misses the planned landing by 31 mm
     _, val = _json(["validate", "--arm", "rr", *fingers, "--json"], capsys)
     assert np.linalg.norm(np.asarray(rep["simulated"]["landing"]) - np.asarray(val["simulated"]["landing"])) < 1e-9
     assert rep["controller"]["name"] == "computed-torque" and rep["gripper"]["mechanism"] == "fingers"
@@ -169,5 +169,5 @@ def test_replay_with_the_fingers_lands_where_validate_with_the_fingers_lands(tmp
                                                                         abs=1e-9)
     assert {c["name"]: c["passed"] for c in rep["verdict"]["checks"]}["grasp"] is True
     assert main(["replay", str(path), *fingers]) == 1
-    assert "gripper             fingers robotiq-2f85: command at 0.4150 s, contact lost at 0.4300 s" in \
+    assert "gripper             fingers robotiq-2f85: command at 0.4150 s, contact lost at 0.4290 s" in \
         capsys.readouterr().out

@@ -98,19 +98,20 @@ def test_a_finger_throw_loses_contact_after_the_pads_loosen(finger_runs):
 
 def test_the_predicted_creep_before_the_command_is_mujocos_slip(finger_runs):
     """The held ball creeps against the velocity-product part of the hand's acceleration (-P Jdot qd
-    / b, the prediction's creep, integrated over the wind-up): on the RR at 1 ms about 2.1 mm, which
-    MuJoCo's slip before the command matches within 3 %."""
+    / b, the prediction's creep, integrated over the wind-up, b = 2 / h_c at the fingers' sub-step
+    h_c = h / 16): on the RR at 1 ms about 0.13 mm, which MuJoCo's slip before the command matches
+    within 3 %."""
     for latency in (0.0, 0.005):
         report = finger_runs[latency]
         measured = report.gripper_release.slip
         predicted = report.gripper["prediction"]["slip"]
-        assert measured > 1e-3
+        assert measured > 1e-4
         assert predicted == pytest.approx(measured, rel=0.03), (predicted, measured)
         # and the ball leaves from where it crept to: its offset from the tool point at the loss
         st = report.gripper_release
         offset = np.asarray(st.ball_position) - np.asarray(st.hand_position)
         slide = np.asarray(report.gripper["prediction"]["slide"])
-        assert np.linalg.norm(offset) > 1e-3
+        assert np.linalg.norm(offset) > 1e-4
         assert np.linalg.norm(slide - offset) < 0.1 * np.linalg.norm(offset), (slide, offset)
 
 
@@ -258,10 +259,10 @@ def test_a_cup_throw_flies_from_its_last_contact_loss(rr_arm):
 
 
 def test_a_pad_that_strikes_the_ball_after_the_loss_is_seen_within_a_step():
-    """On the RRR at 20 N with a slow opening (0.05 m/s) the trailing pad swings into the free ball
-    5 ms after the loss: the free ball's velocity change over a step is not g h, the strike is
-    recorded, and the state that flies is the one after it."""
-    choice = GripperChoice("fingers", gripper("robotiq-2f85", grip_force=SQUEEZE, open_speed=0.05))
+    """On the RRR at 20 N with the datasheet's slowest opening (0.02 m/s) the trailing pad swings into
+    the free ball within the step after the loss: the free ball's velocity change over that step is
+    not g h, the strike is recorded, and the state that flies is the one after it."""
+    choice = GripperChoice("fingers", gripper("robotiq-2f85", grip_force=SQUEEZE, open_speed=0.02))
     report = run(Arm.builtin("rrr"), ThrowConfig(gripper=choice))
     r, st = report.rollout, report.gripper_release
     assert r.recontacts and r.first_contact_loss < r.recontacts[0] <= st.contact_loss_time
@@ -293,7 +294,11 @@ def test_a_grip_below_the_needed_squeeze_loses_the_ball_and_fails_the_grasp_chec
     grasp = [c for c in d["verdict"]["checks"] if c["name"] == "grasp"][0]
     assert not grasp["passed"] and grasp["bound"] == 0.5 and grasp["value"] > 0.5
     assert f"a squeeze of {grasp['value']:.2f} N per pad" in grasp["what"]
-    assert d["release"]["slip"] > 0.05  # MuJoCo's ball is gone from the fingers before the command
+    # MuJoCo's ball is gone from the fingers before the command and never reaches the landing plane:
+    # the failed report still holds the grasp check and the gripper
+    simulation = [c for c in d["verdict"]["checks"] if c["name"] == "simulation"][0]
+    assert not simulation["passed"] and d["landing_error"] is None
+    assert d["gripper"]["mechanism"] == "fingers" and d["gripper"]["hold"]["needed_force"] == grasp["value"]
 
 
 def test_a_torque_feasible_plan_carries_the_gripper():
@@ -373,14 +378,15 @@ def test_on_a_planar_arm_the_finger_axis_is_the_normal_of_the_arms_plane(rr_arm)
 
 
 def test_the_study_loop_follows_a_catch_after_the_first_loss():
-    """On the 6R at a 0.25 ms step the trailing pad touches the ball once more after the first contact
-    loss (docs/gripper.md). The study loop then flies the last loss, as the rollout does: its vacuum
-    flight lands where MuJoCo's ball does (it does not when the first loss is kept)."""
+    """On the 6R opening at 0.02 m/s the trailing pad strikes the ball once more after the first
+    contact loss (docs/gripper.md). The study loop then flies the last loss, as the rollout does: its
+    vacuum flight lands where MuJoCo's ball does (it does not when the first loss is kept)."""
     from simthrow.experiments.gripper_arms import finger_mechanism, finger_scene, loop
 
     arm = Arm.builtin("6r")
     traj = plan(arm).trajectory
-    fs = finger_scene(arm, gripper("robotiq-2f85", grip_force=SQUEEZE), timestep=2.5e-4, trajectory=traj)
+    fs = finger_scene(arm, gripper("robotiq-2f85", grip_force=SQUEEZE, open_speed=0.02), timestep=1e-3,
+                      trajectory=traj)
     run = loop(fs.scene, traj, finger_mechanism(fs), float(traj.release_time))
     assert len(run.recontacts) >= 1
     assert run.release.contact_loss_time > run.first_contact_loss
@@ -389,7 +395,8 @@ def test_the_study_loop_follows_a_catch_after_the_first_loss():
 
 def test_the_text_report_gives_the_measured_and_the_predicted_slip(capsys):
     """`validate --gripper fingers` prints the slip before the command twice: MuJoCo's (the gripper
-    line) and the prediction's creep (the predicted line); on the RR at 1 ms they agree within 3 %."""
+    line) and the prediction's creep (the predicted line); on the RR at 1 ms they agree within 3 %
+    (0.13 mm)."""
     import re
 
     code = main(["validate", "--arm", "rr", "--gripper", "fingers", "--grip-force", str(SQUEEZE)])
@@ -399,17 +406,19 @@ def test_the_text_report_gives_the_measured_and_the_predicted_slip(capsys):
     predicted = re.search(r"predicted .*slip before the command ([0-9.]+) mm", out)
     assert measured and predicted, out
     assert float(predicted.group(1)) == pytest.approx(float(measured.group(1)), rel=0.03)
-    assert float(measured.group(1)) > 1.0
+    assert float(measured.group(1)) > 0.1
 
 
 @pytest.mark.parametrize("name", ["rr", "rrr", "6r"])
-def test_at_the_stiff_contact_limit_the_predicted_release_lands_within_5_mm_of_mujocos(name):
-    """The prediction holds the pads rigid. MuJoCo's contacts stiffen with the step (solref time
-    constant 4 h), and at a 0.0625 ms step its finger release on each study arm's farthest throw
-    (20 N, 0.15 m/s, mu 1, commanded at the planned release) comes within 0.5 ms of the predicted
-    contact loss and lands within 5 mm of the predicted landing (0.1 / 1.9 / 4.1 mm measured; at
-    1 ms, with 4 ms contacts, 0.9 / 16.3 / 41.3 mm; with the time constant held at 4 ms at the fine
-    step 6.5 / 56 / 60 mm, docs/gripper.md)."""
+def test_the_predicted_release_lands_within_5_mm_of_mujocos_and_follows_the_command(name):
+    """The prediction holds the pads rigid; MuJoCo's pads are stepped at h / 16 while they hold the
+    ball, with contacts of time constant 4 h / 16 whose impedance starts at zero. At the validation's
+    1 ms step the finger release of each study arm's farthest throw (20 N, 0.15 m/s, mu 1) comes
+    within 0.5 ms of the predicted contact loss and lands within 5 mm of the predicted landing
+    (0.7 / 3.1 / 2.7 mm measured, docs/gripper.md). Moving the command by 0.025 and 0.05 ms moves
+    MuJoCo's landing as it moves the prediction's (1.3 mm per 0.025 ms on the 6R), to 0.1 mm: with
+    the earlier impedance, 0.995 from the first touch, the pads struck the sliding ball again and
+    again as they let go, and one 0.025 ms shift moved the 6R's landing by 21 mm."""
     from simthrow.experiments.gripper_arms import finger_mechanism, finger_scene, loop
     from simthrow.simulate.grasp import predict_finger_release
 
@@ -417,24 +426,27 @@ def test_at_the_stiff_contact_limit_the_predicted_release_lands_within_5_mm_of_m
     traj = plan(arm).trajectory
     t_r = float(traj.release_time)
     g = gripper("robotiq-2f85", grip_force=SQUEEZE)
-    fs = finger_scene(arm, g, timestep=6.25e-5, trajectory=traj)
+    fs = finger_scene(arm, g, timestep=1e-3, trajectory=traj)
     s = fs.scene
-    run = loop(s, traj, finger_mechanism(fs), t_r)
-    pred = predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_r)
-    assert np.linalg.norm(run.landing_from_state - run.landing) < 1e-6  # the last loss is what flies
-    assert abs(run.release.contact_loss_estimate - pred.contact_loss_time) < 5e-4
-    assert np.linalg.norm(pred.landing - run.landing) < 5e-3
+    misses = []
+    for shift in (0.0, 2.5e-5, 5e-5):
+        run = loop(s, traj, finger_mechanism(fs), t_r + shift)
+        pred = predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_r + shift)
+        assert np.linalg.norm(run.landing_from_state - run.landing) < 1e-6  # the last loss is what flies
+        assert abs(run.release.contact_loss_estimate - pred.contact_loss_time) < 5e-4
+        assert np.linalg.norm(pred.landing - run.landing) < 5e-3
+        misses.append(pred.landing - run.landing)
+    assert np.max(np.linalg.norm(np.asarray(misses) - misses[0], axis=1)) < 1e-4, misses
 
 
 def test_the_recontact_check_agrees_with_mujoco_on_the_6r():
     """The prediction's re-contact check (the pads follow their ramp through the critically damped
     servo from rest at the loss) against MuJoCo at 1 ms on the 6R's farthest throw, mu 1: opening at
-    0.15 m/s the ball clears the pads and MuJoCo's is not touched again; opening at 0.05 m/s the
-    check says the trailing pad may reach it, and MuJoCo's pad does (17 of the 18 cases of
-    docs/gripper.md agree)."""
+    0.15 m/s the ball clears the pads and MuJoCo's is not touched again; opening at 0.02 m/s the
+    check says the trailing pad may reach it, and MuJoCo's pad does (docs/gripper.md)."""
     from simthrow.experiments.gripper_arms import prediction_rows
 
-    fast, slow = sorted(prediction_rows(arms=("6r",), open_speeds=(0.05, 0.15), frictions=(1.0,)),
+    fast, slow = sorted(prediction_rows(arms=("6r",), open_speeds=(0.02, 0.15), frictions=(1.0,)),
                         key=lambda r: -r["open_speed"])
     assert fast["clears_pred"] and fast["recontacts"] == 0
     assert not slow["clears_pred"] and slow["recontacts"] >= 1

@@ -112,15 +112,17 @@ class GripperSetup:
         return CupRelease(model, self.names, **kw)
 
 
-def gripper_setup(scene: ThrowScene, choice: GripperChoice, trajectory) -> GripperSetup:
-    """The gripper of ``choice`` placed for ``trajectory`` in ``scene`` (module docstring)."""
+def gripper_setup(scene: ThrowScene, choice: GripperChoice, trajectory, frame=None) -> GripperSetup:
+    """The gripper of ``choice`` placed for ``trajectory`` in ``scene`` (module docstring); the
+    fingers in ``frame`` (3, 3) in the holder's frame when given (a gripper already mounted)."""
     model, chain = scene.model, scene.chain
     times = np.linspace(0.0, float(trajectory.release_time), WIND_UP_SAMPLES)
     gravity = np.asarray(model.opt.gravity, dtype=float)
     if choice.mechanism == "fingers":
         spec = choice.fingers
         assert spec is not None  # GripperChoice gives fingers a catalogue gripper
-        frame = finger_frame_from_plan(model, chain, trajectory, spec)
+        frame = (finger_frame_from_plan(model, chain, trajectory, spec) if frame is None
+                 else np.asarray(frame, dtype=float))
         gscene, names = with_gripper(scene, "fingers", frame=frame, gripper=spec)
         motion = hand_motion(gscene.model, gscene.chain, trajectory, times, frame)
         check = grasp_check(motion, spec, scene.ball.mass, gravity)
@@ -217,7 +219,8 @@ class GripperThrow:
         return {"target": [float(v) for v in self.target], "aim_point": [float(v) for v in best.aim_point],
                 "command_lead": best.command_lead, "miss": best.miss, "stopped": self.stopped,
                 "steps": [s.to_dict() for s in self.steps],
-                "what": "the open command sent early by the predicted delay, and the throw aimed again at the "
+                "what": "the open command sent early by the predicted delay, and the throw aimed (a least-duration "
+                        "plan to the aim point, the target first) again at the "
                         "best throw's aim point minus its gripper-released miss (MuJoCo in the loop), the step "
                         "halved after a throw that missed by more than the best, until the miss is at most "
                         f"{COMPENSATION_STOP * 1e3:g} mm; the throw with the least miss is reported"}
@@ -234,18 +237,33 @@ def gripper_throw(scene: ThrowScene, choice: GripperChoice, planned, simulate_wi
     command goes out at the planned release. With it, early by :func:`command_lead`; given also
     ``retarget(aim_point) -> ThrowPlan`` (an aimed plan; raises
     :class:`simthrow.optimize.aim.OutOfReachError` out of reach), the throw is aimed again until it
-    lands on ``target`` (default: the plan's landing; module docstring).
+    lands on ``target`` (default: the plan's landing; module docstring). Every throw of that search
+    is an aimed plan: without a ``target`` (``validate``'s farthest throw) the first is
+    ``retarget(target)`` too, since the gripper's miss of the farthest plan says little about the
+    aimed plans' around it (on the 6R at 20 N and 0.15 m/s: (-47, -13) mm, against (+43, +21) mm
+    for the aimed plan to the same point). The fingers stay where the first throw's plan put them
+    (:func:`simthrow.simulate.grasp.finger_frame_from_plan`), as a mounted gripper does: chosen
+    again for each aimed plan, their axis turned by up to 30 degrees between aim points 0.1 mm apart
+    on the 6R, and the landing jumped by up to 1.7 mm.
     """
     from simthrow.optimize.aim import OutOfReachError
 
+    aimed = target is not None  # ``aim``'s plan is aimed at the target already
     target = np.asarray(planned.solution.landing if target is None else target, dtype=float)
     aim = target.copy()
+    if compensate and retarget is not None and not aimed:
+        try:
+            planned = retarget(aim)
+        except OutOfReachError:
+            pass  # the farthest plan itself is then the first throw
     steps: list[CompensationStep] = []
     best = None  # (miss, setup, planned, rollout, command time, aim point, landing - target)
     stopped = None
     scale = 1.0  # the step's fraction of the best miss: halved after a throw worse than the best
+    mounted = None  # the fingers' frame, chosen from the first throw's plan and kept for the others
     for i in range(COMPENSATION_ITERATIONS if retarget is not None else 1):
-        setup = gripper_setup(scene, choice, planned.trajectory)
+        setup = gripper_setup(scene, choice, planned.trajectory, frame=mounted)
+        mounted = setup.frame
         lead = command_lead(setup, planned.trajectory)[0] if compensate else 0.0
         t_c = float(planned.trajectory.release_time) + command_offset - lead
         rollout = simulate_with(setup, planned, t_c)

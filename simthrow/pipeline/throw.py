@@ -338,6 +338,8 @@ class ValidationReport:
             "within_torque_limits": bool(self.torques.within_limits), "torque_scale": self.torque_scale,
             "timings": self.timings,
         }
+        if self.gripper is not None:
+            out["gripper"] = self.gripper
         if self.notes:
             out["notes"] = list(self.notes)
         out.update(self._plan_dict())
@@ -731,20 +733,29 @@ def _run(arm: Arm, config: ThrowConfig, scene: ThrowScene, planned: ThrowPlan | 
 def _retarget(arm: Arm, config: ThrowConfig, planned: ThrowPlan):
     """retarget(aim_point) -> ThrowPlan: the least-duration KTOP throw aimed at a point (the aiming
     problem of :mod:`simthrow.optimize.aim`) under the limits ``planned`` ran with (a torque-feasible
-    plan's scaled ones), planned and checked; the aimer is made at the first call."""
+    plan's scaled ones), planned and checked; the aimer is made at the first call.
+
+    Each call starts its local solve from the release state of the plan before it (``planned``'s
+    first), the aimer's own starts only when that one misses: the aimed release then follows the aim
+    point continuously. Solved afresh from the aimer's starts each time, the 6R's least-duration
+    releases for aim points 0.05 mm apart came from different local optima (its fourth joint at
+    -0.95 or +5.35 rad), and the gripper-released landing jumped by up to 5 mm between them."""
     from simthrow.optimize.aim import AimCriterion, Aimer, aimed_solution
     from simthrow.optimize.solve import problem_for
 
     assert config.ball is not None  # ThrowConfig always sets one
     radius = config.ball.radius
     aimers: list[Aimer] = []
+    last = [np.concatenate([np.asarray(planned.solution.q, dtype=float),
+                            np.asarray(planned.solution.qdot, dtype=float)])]
 
     def retarget(point) -> ThrowPlan:
         if not aimers:
             aimers.append(Aimer(problem_for(arm, "ktop", limits=planned.solution.limits, flight=config.flight,
                                             ball_radius=radius), seed=config.seed))
         aimer = aimers[0]
-        result = aimer.aim(np.asarray(point, dtype=float), AimCriterion.DURATION)
+        result = aimer.aim(np.asarray(point, dtype=float), AimCriterion.DURATION, extra_guesses=(last[0],), starts=0)
+        last[0] = np.asarray(result.x, dtype=float)
         solution = aimed_solution(arm.name, arm.joint_names, aimer.problem, aimer.flight, result, seed=aimer.seed)
         return plan(arm, config, solution=solution)
 
@@ -816,6 +827,14 @@ def _failed(arm: Arm, config: ThrowConfig, scene: ThrowScene, planned: ThrowPlan
                          contacts=None if rollout is None else rollout.contacts, failure=reason,
                          torque_search=planned.torque_search, joint_names=arm.joint_names,
                          clipped=clips_torque(scene))
+    gripper_info = None
+    if not config.gripper.weld:  # the hold check still says what squeeze the throw needs
+        from simthrow.pipeline.gripper_release import gripper_setup
+
+        setup = gripper_setup(scene, config.gripper, planned.trajectory)
+        verdict = Verdict(verdict.checks + (Check("grasp", setup.needed, setup.bound, setup.unit, setup.holds,
+                                                  setup.what),))
+        gripper_info = jsonable(setup.to_dict())
     solution = planned.solution
     return ValidationReport(
         arm=arm.name, planned=solution, trajectory=planned.trajectory, margins=planned.margins,
@@ -824,7 +843,7 @@ def _failed(arm: Arm, config: ThrowConfig, scene: ThrowScene, planned: ThrowPlan
         tolerance=config.tolerance, torque_scale=planned.torque_scale, flight=config.flight,
         vacuum_distance=float(ballistics.distance(np.array(solution.release_position),
                                                   np.array(solution.release_velocity))),
-        notes=tuple(notes) + planned.notes, plan=planned, scene_info=_scene_info(scene))
+        notes=tuple(notes) + planned.notes, plan=planned, scene_info=_scene_info(scene), gripper=gripper_info)
 
 
 def _scene_info(scene: ThrowScene) -> dict:

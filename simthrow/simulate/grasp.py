@@ -91,8 +91,7 @@ import numpy as np
 from simthrow.errors import InputError, ModelError
 from simthrow.flight.base import FlightModel
 from simthrow.flight.vacuum import VACUUM
-from simthrow.model.gripper import (RELEASE_SUBSTEPS, CupNames, FingerNames, GripperSpec, contact_solref,
-                                    friction_solref)
+from simthrow.model.gripper import RELEASE_SUBSTEPS, CupNames, FingerNames, GripperSpec, contact_solref, friction_solref
 from simthrow.model.kinematics import SerialChain
 
 # --- the hand's motion ------------------------------------------------------------------------------
