@@ -22,9 +22,16 @@ from simthrow.pipeline import gripper_release as gr
 @pytest.fixture
 def fake_gripper(monkeypatch):
     """gripper_setup, command_lead and predict_release replaced: the search sees only the landings."""
-    monkeypatch.setattr(gr, "gripper_setup", lambda scene, choice, trajectory: SimpleNamespace())
+    frames = []
+
+    def setup(scene, choice, trajectory, frame=None):
+        frames.append(frame)
+        return SimpleNamespace(frame=("chosen from", trajectory) if frame is None else frame)
+
+    monkeypatch.setattr(gr, "gripper_setup", setup)
     monkeypatch.setattr(gr, "command_lead", lambda setup, trajectory: (0.01, None))
     monkeypatch.setattr(gr, "predict_release", lambda setup, trajectory, t: None)
+    return frames
 
 
 def plan_at(point):
@@ -60,6 +67,19 @@ def test_a_constant_gripper_miss_is_made_up_by_the_second_throw(fake_gripper):
     assert np.allclose(out.steps[1].aim_point, target - r, atol=1e-15)
     assert out.compensation_dict()["miss"] == misses[1]
     assert all(s.command_lead == 0.01 and s.loss_delay == pytest.approx(0.015) for s in out.steps)
+
+
+def test_the_fingers_stay_where_the_first_throw_mounted_them(fake_gripper):
+    """Only the first throw chooses the fingers' frame (from its plan); every later throw, an aimed
+    plan of its own, gets that frame, as a gripper mounted once would."""
+    r, k = np.array([0.02, 0.01]), 0.3
+    target = np.array([2.0, 0.0])
+    out = search(lambda aim: aim + r + k * (aim - target), target)
+    frames = fake_gripper
+    assert len(frames) == len(out.steps) >= 3
+    assert frames[0] is None
+    first = frames[1]
+    assert first[0] == "chosen from" and all(f is first for f in frames[1:])
 
 
 def test_a_linear_miss_converges_as_the_fixed_point_iteration(fake_gripper):

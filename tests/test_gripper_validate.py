@@ -273,14 +273,17 @@ def test_a_pad_that_strikes_the_ball_after_the_loss_is_seen_within_a_step():
 def test_the_validation_throws_as_the_study_loop_does(finger_runs):
     """The rollout with the fingers against the study's own computed-torque loop
     (simthrow.experiments.gripper_arms.loop), on the same plan, gripper and frame: the same contact
-    loss and landing, with the command at the planned instant and early by the predicted delay."""
+    loss and landing, with the command at the planned instant and early by the predicted delay (the
+    compensated throw's fingers where its first throw's plan put them)."""
     from simthrow.experiments.gripper_arms import finger_mechanism, finger_scene, loop
 
     for key in (0.0, "compensated"):
         report = finger_runs[key]
         spec = gripper("robotiq-2f85", grip_force=SQUEEZE)
-        fs = finger_scene(Arm.builtin("rr"), spec, timestep=1e-3, trajectory=report.trajectory)
-        assert np.array_equal(fs.frame, np.asarray(report.gripper["frame_in_holder"]))
+        frame = np.asarray(report.gripper["frame_in_holder"])
+        fs = finger_scene(Arm.builtin("rr"), spec, timestep=1e-3, trajectory=report.trajectory,
+                          frame=None if key == 0.0 else frame)
+        assert np.array_equal(fs.frame, frame)
         st = report.gripper_release
         ref = loop(fs.scene, report.trajectory, finger_mechanism(fs), st.command_time)
         assert ref.release.contact_loss_time == pytest.approx(st.contact_loss_time, abs=1e-12)

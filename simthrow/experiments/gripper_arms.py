@@ -70,19 +70,24 @@ def finger_frame(model: mujoco.MjModel, chain: SerialChain) -> np.ndarray:
     raise ValueError("no chain joint moves the tool point")
 
 
-def finger_scene(arm: Arm, gripper: GripperSpec, timestep: float | None = None, trajectory=None) -> FingerScene:
-    """The arm's throwing scene with ``gripper``'s fingers holding the ball (module docstring); with
-    a ``trajectory``, the gripper frame is chosen from its release
-    (:func:`simthrow.simulate.grasp.finger_frame_from_plan`), otherwise from the geometry
-    (:func:`finger_frame`)."""
+def finger_scene(arm: Arm, gripper: GripperSpec, timestep: float | None = None, trajectory=None,
+                 frame=None) -> FingerScene:
+    """The arm's throwing scene with ``gripper``'s fingers holding the ball (module docstring), in
+    ``frame`` (3, 3) in the holder's frame when given; otherwise, with a ``trajectory``, the gripper
+    frame is chosen from its release (:func:`simthrow.simulate.grasp.finger_frame_from_plan`), and
+    without one from the geometry (:func:`finger_frame`)."""
     from simthrow.simulate.grasp import finger_frame_from_plan
 
     base = build_scene(arm, timestep=timestep)
     assert base.spec is not None
     spec = base.spec.copy()
     holder = base.model.body(base.ball.holder_id).name
-    frame = (finger_frame(base.model, base.chain) if trajectory is None
-             else finger_frame_from_plan(base.model, base.chain, trajectory, gripper))
+    if frame is not None:
+        frame = np.asarray(frame, dtype=float)
+    elif trajectory is None:
+        frame = finger_frame(base.model, base.chain)
+    else:
+        frame = finger_frame_from_plan(base.model, base.chain, trajectory, gripper)
     radius = float(base.model.geom_size[base.ball.geom_ids[0], 0])
     names = add_fingers(spec, holder, base.ball.centre_in_holder(), frame, radius, gripper,
                         ball_geom=base.model.geom(base.ball.geom_ids[0]).name)
@@ -398,8 +403,9 @@ def prediction_table(rows) -> str:
     return "\n".join(out)
 
 
-STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
-"""[s] The timesteps of :func:`step_rows`, halving from the validation's 1 ms; the last is the reference."""
+STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
+"""[s] The timesteps of :func:`step_rows`, halving from the validation's 1 ms; the last is the
+reference (the fingers' contacts at a sixteenth of each, :data:`simthrow.model.gripper.RELEASE_SUBSTEPS`)."""
 
 
 def step_rows(arms=("rr", "rrr", "6r"), steps=STEPS, gripper: GripperSpec | None = None) -> list:
@@ -519,5 +525,5 @@ def report() -> str:
               "", "## The finger release against the timestep (Robotiq 2F-85 at 20 N, 0.15 m/s)", "",
               step_table(step_rows()),
               "", "## The finger release against the command time", "",
-              scan_table(command_scan("6r", 1e-3) + command_scan("rrr", 6.25e-5) + command_scan("6r", 6.25e-5))]
+              scan_table(command_scan("rrr", 1e-3) + command_scan("6r", 1e-3))]
     return "\n".join(parts)

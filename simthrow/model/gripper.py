@@ -48,11 +48,13 @@ friction (condim 6) is left out: a ball pinched between two pads cannot roll on 
 slipping on one, so there is no rolling to resist. The torsional coefficient is the friction
 coefficient times a contact-patch radius of 3 mm. Contacts use the elliptic friction cone and
 ``impratio`` 10 and the noslip solver (:data:`CONTACT_OPTIONS`), and the friction rows get the
-largest velocity feedback that stays stable, ``b = 2 / h`` (:func:`friction_solref`). MuJoCo's
+largest velocity feedback that stays stable, ``b = 2 / h`` (:func:`friction_solref`; h the
+fingers' sub-step while they hold the ball, :data:`RELEASE_SUBSTEPS`). MuJoCo's
 constraints act on accelerations ``J qacc`` and leave out ``Jdot qvel``, and a friction row has no
 position term to make up for it: under a load that comes from the hand's velocity (the centripetal
-acceleration a_c of a turning arm) a held ball creeps at ``a_c / b`` (4.5 mm/s at 9 m/s^2 with h = 1
-ms; measured, docs/gripper.md). A load from joint accelerations or gravity does not creep.
+acceleration a_c of a turning arm) a held ball creeps at ``a_c / b`` (0.28 mm/s at 9 m/s^2 with a
+1 ms step and its 62.5 us sub-step; measured, docs/gripper.md). A load from joint accelerations or
+gravity does not creep.
 
 The cup (:func:`add_cup`)
 -------------------------
@@ -89,10 +91,11 @@ PATCH_RADIUS = 0.003
 CONTACT_OPTIONS = {"cone": mujoco.mjtCone.mjCONE_ELLIPTIC, "impratio": 10.0, "noslip_iterations": 20}
 """Simulation options the contacts need (module docstring); they change nothing without contacts."""
 CONTACT_TIMECONST_STEPS = 4
-"""The ball contacts' solref time constant in timesteps: 4 ms at the validation's 1 ms step, and
-proportionally stiffer at smaller steps, so that the finger release converges with the step to the
-rigid-pad release that :func:`simthrow.simulate.grasp.predict_finger_release` models (with a 4 ms
-floor it did not: docs/gripper.md, "Against the timestep")."""
+"""The ball contacts' solref time constant in timesteps (of the fingers' sub-step while they hold the
+ball, :data:`RELEASE_SUBSTEPS`: 0.25 ms at the validation's 1 ms step), and proportionally stiffer
+at smaller steps, so that the finger release comes close to the rigid-pad release that
+:func:`simthrow.simulate.grasp.predict_finger_release` models (with a 4 ms floor it did not:
+docs/gripper.md, "The pad contact")."""
 FRICTION_DAMPING_STEPS = 2.0
 """The friction rows' velocity feedback b [1/s] in units of 1/timestep: b = 2 / h (module docstring)."""
 CONTACT_SOLIMP = (0.995, 0.9999, 0.0001, 0.5, 2.0)

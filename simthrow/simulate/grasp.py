@@ -28,10 +28,11 @@ velocity-product part of the hand's acceleration, in the face plane (P projects 
 finger axis the pads' normal rows, which have a position term, hold it). Averaged over the two
 pads, whose contact points lie either side of the ball's centre on the finger axis, the terms of
 the ball's own spin and of the offset cancel, and ``Jdot qd`` is the tool point's. :func:`creep`
-integrates it from the pads' taking the load to the command (``b = 2 / h``: about 2-4 mm at a 1 ms
-step on the study arms, a quarter of that at 0.25 ms), and on to the slide's onset; the ball's
-offset s then enters the hold's demand below and the state that flies. The slide starts from rest
-relative to the hand: the creep velocity (15-25 mm/s at 1 ms) is not carried over.
+integrates it from the pads' taking the load to the command (``b = 2 / h_c`` at the fingers'
+sub-step h_c = h / 16: 0.13-0.24 mm at a 1 ms step on the study arms, a quarter of that at 0.25
+ms), and on to the slide's onset; the ball's offset s then enters the hold's demand below and the
+state that flies. The slide starts from rest relative to the hand: the creep velocity is not
+carried over.
 
 After the open command at t_c the fingers start moving at ``t_s = t_c + latency`` and the pad force
 falls as ``N(t) = F - kp (open_speed / 2) (t - t_s)`` (:mod:`simthrow.model.gripper`), reaching
@@ -51,11 +52,11 @@ circle of radius R at speed v the slide is radial under ``a_c = v^2 / R``, as in
 linear loss of squeeze the slide lasts ``tau = m a / (2 mu k)`` (k = kp open_speed / 2, a = |D|),
 covers ``a tau^2 / 6`` and ends ``a tau / 2`` faster than the hand. What the prediction leaves out:
 the finger's inertia and servo damping (the pads are taken to hold still until N = 0), the
-contact's compliance (at a 1 ms step, with a 4 ms contact, MuJoCo's pads keep touching the ball
-for 0.7-2.7 ms after t_0 with about 1 N; at 0.0625 ms the loss is within 0.4 ms of t_0 and the
-landing within 5 mm on the study arms: the prediction is the stiff-contact limit, docs/gripper.md),
-the torsional friction, and the time step of the simulation (but for the creep, which scales with
-it).
+contact's compliance (MuJoCo's pads, stepped at h / 16 with an impedance that starts at zero, sink
+less than 1 um and let go within 0.55 ms of t_0 on the rig and the study arms at 0.15 m/s: the
+prediction lands within 3.1 mm of MuJoCo's release at the validation's 1 ms step,
+docs/gripper.md), the torsional friction, and the time step of the simulation (but for the creep,
+which scales with the fingers' sub-step).
 
 The release mechanism
 ---------------------
