@@ -69,7 +69,7 @@ def test_a_rollout_is_deterministic_and_takes_each_trials_latency(rr):
 def test_the_spread_grows_with_the_fingers_jitter(capsys):
     """With a 10 ms latency (no draw clipped at 0) the same six draws scaled by 1 and 2 ms: the
     spread along and the measured contact-loss delays' spread grow with the jitter (measured
-    1.46 and 2.89 cm, 2.0 and 4.0 ms)."""
+    1.45 and 2.78 cm, 2.0 and 4.0 ms)."""
     out = {}
     for jitter in ("0.001", "0.002"):
         code, out[jitter] = _json(["robustness", "--arm", "rr", "--gripper", "fingers", "--grip-force", SQUEEZE,

@@ -458,9 +458,9 @@ def test_the_recontact_check_agrees_with_mujoco_on_the_6r():
 @pytest.mark.parametrize("name", ["rrr", "6r"])
 def test_the_compensated_finger_throw_lands_within_5_mm_of_the_plan(name):
     """validate --gripper fingers --compensate on the RRR and 6R (the RR in the test above): the
-    throws are aimed plans, the first to the plan's own landing, and the best lands within 5 mm of
-    the plan in MuJoCo (0.0042 and 0.0122 mm in 3 throws measured, docs/gripper.md); the
-    uncompensated fingers miss by 0.48 and 0.66 m."""
+    first throw is the plan itself, the others aimed plans continued from it, and the best lands
+    within 5 mm of the plan in MuJoCo (docs/gripper.md); the uncompensated fingers miss by 0.48 and
+    0.66 m."""
     choice = GripperChoice("fingers", gripper("robotiq-2f85", grip_force=SQUEEZE, open_speed=0.15))
     report = run(Arm.builtin(name), ThrowConfig(gripper=choice, release=ReleaseTiming(compensate=True)))
     c = report.compensation
@@ -475,14 +475,14 @@ def test_the_aimed_release_follows_the_aim_point():
     """Compensation's retarget starts each aimed solve from the throw before: on the 6R two aim
     points 0.05 mm apart near its farthest landing give release states within 1e-3 rad and rad/s
     of each other (solved afresh from the aimer's starts, they came from local optima whose fourth
-    joint differed by 6.3 rad, docs/gripper.md)."""
+    joint differed by 6.3 rad at these two points, docs/gripper.md)."""
     from simthrow.pipeline.throw import _retarget
 
     arm = Arm.builtin("6r")
     config = ThrowConfig(gripper=GripperChoice("fingers", gripper("robotiq-2f85", grip_force=SQUEEZE)))
     first = plan(arm, config)
     retarget = _retarget(arm, config, first)
-    aim = np.asarray(first.solution.landing) + np.array([-0.0436, -0.0231])
+    aim = np.array([-1.84078, 4.73121])
     a = retarget(aim)
     b = retarget(aim + np.array([5e-5, 0.0]))
     xa = np.concatenate([a.solution.q, a.solution.qdot])

@@ -219,8 +219,8 @@ class GripperThrow:
         return {"target": [float(v) for v in self.target], "aim_point": [float(v) for v in best.aim_point],
                 "command_lead": best.command_lead, "miss": best.miss, "stopped": self.stopped,
                 "steps": [s.to_dict() for s in self.steps],
-                "what": "the open command sent early by the predicted delay, and the throw aimed (a least-duration "
-                        "plan to the aim point, the target first) again at the "
+                "what": "the open command sent early by the predicted delay, and the throw aimed again (a "
+                        "least-duration plan continued from the throw before) at the "
                         "best throw's aim point minus its gripper-released miss (MuJoCo in the loop), the step "
                         "halved after a throw that missed by more than the best, until the miss is at most "
                         f"{COMPENSATION_STOP * 1e3:g} mm; the throw with the least miss is reported"}
@@ -237,25 +237,16 @@ def gripper_throw(scene: ThrowScene, choice: GripperChoice, planned, simulate_wi
     command goes out at the planned release. With it, early by :func:`command_lead`; given also
     ``retarget(aim_point) -> ThrowPlan`` (an aimed plan; raises
     :class:`simthrow.optimize.aim.OutOfReachError` out of reach), the throw is aimed again until it
-    lands on ``target`` (default: the plan's landing; module docstring). Every throw of that search
-    is an aimed plan: without a ``target`` (``validate``'s farthest throw) the first is
-    ``retarget(target)`` too, since the gripper's miss of the farthest plan says little about the
-    aimed plans' around it (on the 6R at 20 N and 0.15 m/s: (-47, -13) mm, against (+43, +21) mm
-    for the aimed plan to the same point). The fingers stay where the first throw's plan put them
+    lands on ``target`` (default: the plan's landing; module docstring). The fingers stay where the
+    first throw's plan put them
     (:func:`simthrow.simulate.grasp.finger_frame_from_plan`), as a mounted gripper does: chosen
     again for each aimed plan, their axis turned by up to 30 degrees between aim points 0.1 mm apart
     on the 6R, and the landing jumped by up to 1.7 mm.
     """
     from simthrow.optimize.aim import OutOfReachError
 
-    aimed = target is not None  # ``aim``'s plan is aimed at the target already
     target = np.asarray(planned.solution.landing if target is None else target, dtype=float)
     aim = target.copy()
-    if compensate and retarget is not None and not aimed:
-        try:
-            planned = retarget(aim)
-        except OutOfReachError:
-            pass  # the farthest plan itself is then the first throw
     steps: list[CompensationStep] = []
     best = None  # (miss, setup, planned, rollout, command time, aim point, landing - target)
     stopped = None

@@ -739,7 +739,10 @@ def _retarget(arm: Arm, config: ThrowConfig, planned: ThrowPlan):
     first), the aimer's own starts only when that one misses: the aimed release then follows the aim
     point continuously. Solved afresh from the aimer's starts each time, the 6R's least-duration
     releases for aim points 0.05 mm apart came from different local optima (its fourth joint at
-    -0.95 or +5.35 rad), and the gripper-released landing jumped by up to 5 mm between them."""
+    -0.95 or +5.35 rad), and the gripper-released landing jumped by up to 5 mm between them; the
+    first aimed plan of ``validate``'s compensation, solved afresh, was on another branch than the
+    farthest plan, with a gripper miss of (+43, +21) mm against the farthest plan's (-47, -13) mm,
+    and the search made no progress (47.5 mm after 16 throws on the 6R)."""
     from simthrow.optimize.aim import AimCriterion, Aimer, aimed_solution
     from simthrow.optimize.solve import problem_for
 
