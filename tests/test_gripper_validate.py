@@ -439,6 +439,12 @@ def test_the_predicted_release_lands_within_5_mm_of_mujocos_and_follows_the_comm
         assert abs(run.release.contact_loss_estimate - pred.contact_loss_time) < 5e-4
         assert np.linalg.norm(pred.landing - run.landing) < 5e-3
         misses.append(pred.landing - run.landing)
+        # ball - hand at the estimated loss (the ball's free flight taken back, the hand interpolated
+        # between the boundaries) is the prediction's to 20 mm/s (4.9 / 11.3 / 13.1 mm/s measured);
+        # at the boundary after the loss, where the hand has braked on, it is 2-3 times as far off
+        st = run.release
+        at_loss = np.linalg.norm(st.velocity_difference_at_estimate - pred.velocity_difference)
+        assert at_loss < 0.02 and at_loss < 0.6 * np.linalg.norm(st.velocity_difference - pred.velocity_difference)
     assert np.max(np.linalg.norm(np.asarray(misses) - misses[0], axis=1)) < 1e-4, misses
 
 

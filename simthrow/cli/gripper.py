@@ -71,8 +71,9 @@ def release_lines(state, rollout, name: str = "") -> list:
              f"({(st.contact_loss_time - st.command_time) * 1e3:+.1f} ms), slip before the command "
              f"{st.slip * 1e3:.3f} mm",
              f"    at contact loss   ball {fmt_vec(st.ball_velocity, '{:+.4f}')} m/s, ball - hand "
-             f"{fmt_vec(st.velocity_difference * 1e3, '{:+.1f}')} mm/s, spin "
-             f"{fmt_vec(st.ball_angular_velocity, '{:+.2f}')} rad/s"]
+             f"{fmt_vec(st.velocity_difference * 1e3, '{:+.1f}')} mm/s "
+             f"({fmt_vec(st.velocity_difference_at_estimate * 1e3, '{:+.1f}')} mm/s at the estimated loss, "
+             f"{st.contact_loss_estimate:.4f} s), spin {fmt_vec(st.ball_angular_velocity, '{:+.2f}')} rad/s"]
     if rollout is not None and rollout.recontacts:
         times = ", ".join(f"{t:.4f}" for t in rollout.recontacts)
         lines.append(f"    caught again      the gripper touched the ball again at {times} s after losing it at "

@@ -250,7 +250,7 @@ def grid_table(rows) -> str:
             f"| {r.omega:g} | {r.open_speed:g} | {r.friction:g} | "
             f"{(run.release.contact_loss_estimate - run.release.command_time) * 1e3:.2f} / "
             f"{(p.contact_loss_time - p.command_time) * 1e3:.2f} | "
-            f"{np.linalg.norm(run.release.velocity_difference) * 1e3:.1f} / "
+            f"{np.linalg.norm(run.release.velocity_difference_at_estimate) * 1e3:.1f} / "
             f"{np.linalg.norm(p.velocity_difference) * 1e3:.1f} | "
             f"{run.release.slip * 1e3:.2f} / {p.hold_slip * 1e3:.2f} | "
             f"{'yes' if p.clears else 'no'} | {r.landing_error * 1e3:.2f} | "

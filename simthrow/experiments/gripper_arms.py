@@ -334,13 +334,14 @@ def arm_rows(arms=("rr", "rrr", "6r"), gripper: GripperSpec | None = None, times
                 "delay_ms": (raw.release.contact_loss_estimate - t_r) * 1e3, "delay_pred_ms": delay * 1e3,
                 "shift_mm": mm(raw.landing - target), "pred_error_mm": mm(pred.landing - raw.landing),
                 "clears_pred": pred.clears, "free_flight_mm": mm(raw.landing_from_state - raw.landing),
-                "dv_mm_s": mm(raw.release.velocity_difference), "dv_pred_mm_s": mm(pred.velocity_difference),
+                "dv_mm_s": mm(raw.release.velocity_difference_at_estimate),
+                "dv_pred_mm_s": mm(pred.velocity_difference),
                 "spin": float(np.linalg.norm(raw.release.ball_angular_velocity)),
                 "spin_weld": float(np.linalg.norm(weld.release.ball_angular_velocity)),
                 "slip_mm": raw.release.slip * 1e3, "slip_pred_mm": pred.hold_slip * 1e3,
                 "early_miss_mm": mm(early.landing - target), "command_shift_ms": (t_cmd - t_early) * 1e3,
                 "comp_miss_mm": mm(comp.landing - target), "comp_pred_miss_mm": mm(comp_pred.landing - target),
-                "comp_clears_pred": comp_pred.clears, "comp_dv_mm_s": mm(comp.release.velocity_difference),
+                "comp_clears_pred": comp_pred.clears, "comp_dv_mm_s": mm(comp.release.velocity_difference_at_estimate),
                 "comp_free_flight_mm": mm(comp.landing_from_state - comp.landing)})
     return rows
 
@@ -379,7 +380,7 @@ def _release_numbers(run: ArmRun, pred, t_r: float) -> dict:
     return {"delay_ms": (run.release.contact_loss_estimate - t_r) * 1e3,
             "delay_pred_ms": (pred.contact_loss_time - t_r) * 1e3,
             "slip_mm": run.release.slip * 1e3, "slip_pred_mm": pred.hold_slip * 1e3,
-            "dv_mm_s": float(np.linalg.norm(run.release.velocity_difference)) * 1e3,
+            "dv_mm_s": float(np.linalg.norm(run.release.velocity_difference_at_estimate)) * 1e3,
             "dv_pred_mm_s": float(np.linalg.norm(pred.velocity_difference)) * 1e3,
             "clears_pred": pred.clears,
             "free_flight_mm": float(np.linalg.norm(run.landing_from_state - run.landing)) * 1e3,

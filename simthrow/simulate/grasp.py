@@ -493,7 +493,12 @@ class ReleaseState:
     force (the boundary itself for the weld); ball_position [m], ball_velocity [m/s],
     ball_angular_velocity [rad/s] (the world frame), hand_position, hand_velocity (the tool point);
     velocity_difference = ball_velocity - hand_velocity; slip [m]: the largest displacement of the
-    ball relative to the hand from ``hold_from`` to the command.
+    ball relative to the hand from ``hold_from`` to the command. These are read at the step boundary
+    ``contact_loss_time``, up to a step after the loss: the ball flies freely from the loss, so this
+    is the state that flies. velocity_difference_at_estimate: ball - hand at
+    ``contact_loss_estimate``, the ball's velocity taken back along its free flight (in vacuum) and
+    the hand's interpolated between the step boundaries around it (on a hand braking at 50 m/s^2 a
+    step of 1 ms moves the hand's velocity by 50 mm/s; the prediction's is at the loss itself).
     """
 
     mechanism: str
@@ -507,6 +512,7 @@ class ReleaseState:
     hand_velocity: np.ndarray
     velocity_difference: np.ndarray
     slip: float
+    velocity_difference_at_estimate: np.ndarray
 
     def to_dict(self) -> dict:
         def vec(x):
@@ -516,7 +522,7 @@ class ReleaseState:
                 "ball_position": vec(self.ball_position), "ball_velocity": vec(self.ball_velocity),
                 "ball_angular_velocity": vec(self.ball_angular_velocity), "hand_position": vec(self.hand_position),
                 "hand_velocity": vec(self.hand_velocity), "velocity_difference": vec(self.velocity_difference),
-                "slip": self.slip}
+                "velocity_difference_at_estimate": vec(self.velocity_difference_at_estimate), "slip": self.slip}
 
 
 RELEASE_WINDOW = 0.1
@@ -594,15 +600,25 @@ class _Mechanism:
         self.control(data, t)
         mujoco.mj_step(model, data)
 
-    def _state(self, model, data, t: float, estimate: float) -> ReleaseState:
+    def _state(self, model, data, t: float, estimate: float, hand_before=None) -> ReleaseState:
+        """The ReleaseState at the boundary t [s]; ``hand_before`` (the hand's velocity (3,) a step
+        earlier) gives the speed difference at ``estimate`` too (:class:`ReleaseState`)."""
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         p, v, w = self.ball_state(data)
         hp, hv = self.hand_state(model, data)
+        at_estimate = v - hv
+        h = float(model.opt.timestep)
+        if hand_before is not None and t - estimate > 0.0:
+            back = t - estimate  # the ball flew freely over it
+            v_est = v - np.asarray(model.opt.gravity, dtype=float) * back
+            hv_est = hv + (np.asarray(hand_before, dtype=float) - hv) * (back / h)
+            at_estimate = v_est - hv_est
         return ReleaseState(mechanism=self.name, command_time=float(self.command_time or 0.0),
                             contact_loss_time=float(t), contact_loss_estimate=float(estimate),
                             ball_position=p.copy(), ball_velocity=v.copy(), ball_angular_velocity=w.copy(),
-                            hand_position=hp, hand_velocity=hv, velocity_difference=v - hv, slip=self.slip)
+                            hand_position=hp, hand_velocity=hv, velocity_difference=v - hv, slip=self.slip,
+                            velocity_difference_at_estimate=at_estimate)
 
 
 class WeldRelease(_Mechanism):
@@ -673,17 +689,20 @@ class _ContactRelease(_Mechanism):
     def contact_lost(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool:
         mujoco.mj_forward(model, data)
         force = self.contact_force(model, data)
-        self._history = (self._history + [(float(data.time), force)])[-3:]
+        self._history = (self._history + [(float(data.time), force, self.hand_state(model, data)[1])])[-3:]
         return force <= 0.0
 
     def state_at_loss(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> ReleaseState:
         estimate = t
         h = float(model.opt.timestep)
+        hand_before = None
+        if len(self._history) >= 2:
+            hand_before = self._history[-2][2]
         if len(self._history) >= 3:
-            (_, f0), (_, f1) = self._history[-3], self._history[-2]
+            f0, f1 = self._history[-3][1], self._history[-2][1]
             if f0 > f1 > 0:  # falling force: where its line through the last two steps reaches zero
                 estimate = t - h + min(h, h * f1 / (f0 - f1))
-        return self._state(model, data, t, estimate)
+        return self._state(model, data, t, estimate, hand_before)
 
 
 class FingerRelease(_ContactRelease):
