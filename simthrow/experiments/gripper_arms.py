@@ -316,8 +316,7 @@ def arm_rows(arms=("rr", "rrr", "6r"), gripper: GripperSpec | None = None, times
             def predict(t_cmd, s=s, fs=fs, traj=traj):
                 return predict_finger_release(s.model, s.chain, traj, g, fs.frame, s.ball.mass, t_cmd)
 
-            pred = predict(t_r)
-            raw = loop(s, traj, finger_mechanism(fs), t_r)
+            raw, pred = _finger_throw(fs, traj, t_r)
             delay = pred.contact_loss_time - t_r
             t_early = t_r - delay
             early = loop(s, traj, finger_mechanism(fs), t_early)
@@ -330,15 +329,10 @@ def arm_rows(arms=("rr", "rrr", "6r"), gripper: GripperSpec | None = None, times
 
             rows.append({
                 "arm": name, "timestep_ms": h * 1e3, "needed_squeeze_N": check.needed_force,
-                "weld_miss_mm": mm(weld.landing - target),
-                "delay_ms": (raw.release.contact_loss_estimate - t_r) * 1e3, "delay_pred_ms": delay * 1e3,
-                "shift_mm": mm(raw.landing - target), "pred_error_mm": mm(pred.landing - raw.landing),
-                "clears_pred": pred.clears, "free_flight_mm": mm(raw.landing_from_state - raw.landing),
-                "dv_mm_s": mm(raw.release.velocity_difference_at_estimate),
-                "dv_pred_mm_s": mm(pred.velocity_difference),
+                "weld_miss_mm": mm(weld.landing - target), **_release_numbers(raw, pred, t_r),
+                "shift_mm": mm(raw.landing - target),
                 "spin": float(np.linalg.norm(raw.release.ball_angular_velocity)),
                 "spin_weld": float(np.linalg.norm(weld.release.ball_angular_velocity)),
-                "slip_mm": raw.release.slip * 1e3, "slip_pred_mm": pred.hold_slip * 1e3,
                 "early_miss_mm": mm(early.landing - target), "command_shift_ms": (t_cmd - t_early) * 1e3,
                 "comp_miss_mm": mm(comp.landing - target), "comp_pred_miss_mm": mm(comp_pred.landing - target),
                 "comp_clears_pred": comp_pred.clears, "comp_dv_mm_s": mm(comp.release.velocity_difference_at_estimate),

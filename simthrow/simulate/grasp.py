@@ -338,8 +338,7 @@ def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory
     gripper whose friction holds without drifting)."""
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"prediction step must be positive, got {dt}")
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-        raise InputError(f"sub-steps must be an integer >= 1, got {substeps!r}")
+    _check_substeps(substeps)
     b = (-friction_solref(float(model.opt.timestep) / substeps)[1] if creep_damping is None
          else float(creep_damping))
     if not b > 0:
@@ -408,6 +407,12 @@ def predict_finger_release(model: mujoco.MjModel, chain: SerialChain, trajectory
         velocity_difference=v - mo.velocity[k_end], slide=rs, exit=exit_kind,
         landing=np.asarray(land.point, dtype=float), flight_time=float(land.time),
         clears=recontact is None, recontact_time=recontact, hold_slip=float(np.linalg.norm(s_hold)))
+
+
+def _check_substeps(substeps) -> None:
+    """Raise InputError unless ``substeps`` (the fingers' sub-steps per step) is an integer >= 1."""
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+        raise InputError(f"sub-steps must be an integer >= 1, got {substeps!r}")
 
 
 def _creep_velocity(motion: HandMotion, b: float) -> np.ndarray:
@@ -663,6 +668,11 @@ class _ContactRelease(_Mechanism):
             data.eq_active[self.weld] = 0
         super().control(data, t)
 
+    def _ball_and_mine(self, geom1: int, geom2: int) -> bool:
+        """Whether the geoms are the ball and one of the mechanism's."""
+        pair = {int(geom1), int(geom2)}
+        return self.ball_geom in pair and bool(pair & self.geoms)
+
     def contact_force(self, model: mujoco.MjModel, data: mujoco.MjData) -> float:
         """Sum of the normal forces [N] between the ball and the mechanism's geoms (contacts current)."""
         total = 0.0
@@ -670,8 +680,7 @@ class _ContactRelease(_Mechanism):
             c = data.contact[i]
             if c.efc_address < 0:
                 continue
-            pair = {int(c.geom1), int(c.geom2)}
-            if self.ball_geom in pair and pair & self.geoms:
+            if self._ball_and_mine(c.geom1, c.geom2):
                 mujoco.mj_contactForce(model, data, i, self._force)
                 total += max(0.0, float(self._force[0]))
         return total
@@ -719,8 +728,7 @@ class FingerRelease(_ContactRelease):
     def __init__(self, model: mujoco.MjModel, names: FingerNames, gripper: GripperSpec, *,
                  substeps: int = RELEASE_SUBSTEPS, **kw):
         super().__init__(model, names.pads, names.ball_geom, **kw)
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise InputError(f"release sub-steps must be an integer >= 1, got {substeps!r}")
+        _check_substeps(substeps)
         self.gripper = gripper
         self.acts = np.array([_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator") for a in names.actuators])
         self.jq = np.array([model.jnt_qposadr[_id(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")] for j in names.joints])
@@ -729,8 +737,8 @@ class FingerRelease(_ContactRelease):
         self.h = float(model.opt.timestep)
         self.substeps = substeps
         self.pairs = np.array([i for i in range(model.npair)
-                               if {int(model.pair_geom1[i]), int(model.pair_geom2[i])} & self.geoms
-                               and self.ball_geom in (int(model.pair_geom1[i]), int(model.pair_geom2[i]))], dtype=int)
+                               if self._ball_and_mine(model.pair_geom1[i], model.pair_geom2[i])], dtype=int)
+        self._sub_solref = (contact_solref(self.h / substeps), friction_solref(self.h / substeps))
 
     def prepare(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         super().prepare(model, data)
@@ -762,19 +770,17 @@ class FingerRelease(_ContactRelease):
         if self.substeps == 1 or not self.gripping(data):
             super().advance(model, data, t)
             return
-        h = float(model.opt.timestep)
-        hc = h / self.substeps
+        hc = self.h / self.substeps
         solref = model.pair_solref[self.pairs].copy()
         solreffriction = model.pair_solreffriction[self.pairs].copy()
         try:
             model.opt.timestep = hc
-            model.pair_solref[self.pairs] = contact_solref(hc)
-            model.pair_solreffriction[self.pairs] = friction_solref(hc)
+            model.pair_solref[self.pairs], model.pair_solreffriction[self.pairs] = self._sub_solref
             for i in range(self.substeps):
                 self.control(data, t + i * hc, hc)
                 mujoco.mj_step(model, data)
         finally:
-            model.opt.timestep = h
+            model.opt.timestep = self.h
             model.pair_solref[self.pairs] = solref
             model.pair_solreffriction[self.pairs] = solreffriction
 
